@@ -1,0 +1,138 @@
+//! Errors of the core crate: what went wrong, where, and how to fix it.
+
+use thiserror::Error;
+
+/// Result alias of the core crate.
+pub type Result<T, E = Error> = core::result::Result<T, E>;
+
+/// Everything that can go wrong in the core: bad parameters, dimension mismatches and
+/// failures during a simulation. Every variant names the offending quantity, and for
+/// run-time failures the simulation time, so the message alone says what to change.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A parameter is non-finite or outside its valid range.
+    #[error("parameter `{name}` = {value} is invalid: it must be {expected}")]
+    InvalidParameter {
+        /// Parameter name as the user wrote it (e.g. `plant.J`).
+        name: String,
+        /// The rejected value.
+        value: f64,
+        /// The valid range, in words (e.g. "finite and > 0").
+        expected: String,
+    },
+    /// Two pieces that must agree in size do not.
+    #[error("dimension mismatch for {what}: expected {expected}, found {found}")]
+    DimensionMismatch {
+        /// What was being sized.
+        what: String,
+        /// The dimension required.
+        expected: usize,
+        /// The dimension given.
+        found: usize,
+    },
+    /// The adaptive step size fell below what floating point can resolve.
+    #[error(
+        "step size underflow at t = {t}: h = {step:e} is too small to advance; the problem is \
+         stiff or discontinuous here — loosen the tolerances, use a boundary-layer switching \
+         law, or a sampled controller"
+    )]
+    StepSizeUnderflow {
+        /// Simulation time of the failure.
+        t: f64,
+        /// The step size that was too small.
+        step: f64,
+    },
+    /// The integrator used up its step budget.
+    #[error(
+        "step limit of {limit} steps reached at t = {t} before the end of the run; raise \
+         `max_steps` or loosen the tolerances"
+    )]
+    StepLimit {
+        /// Simulation time when the limit was hit.
+        t: f64,
+        /// The limit.
+        limit: u64,
+    },
+    /// A state, control or derivative became NaN or infinite.
+    #[error(
+        "non-finite {what} at t = {t}{detail}: the closed loop diverged or a parameter is \
+         extreme; reduce the step size or check the gains"
+    )]
+    NonFinite {
+        /// Which quantity (e.g. "plant state", "control input").
+        what: String,
+        /// Simulation time.
+        t: f64,
+        /// Extra context (e.g. the last finite state), starting with `", "` when present.
+        detail: String,
+    },
+    /// A matrix that must be invertible is (numerically) singular.
+    #[error("{what} is singular at t = {t}: {hint}")]
+    Singular {
+        /// Which matrix (e.g. "DB").
+        what: String,
+        /// Simulation time (or the time the matrix was evaluated at).
+        t: f64,
+        /// How to fix it.
+        hint: String,
+    },
+    /// A configuration that is well-formed but cannot be used.
+    #[error("invalid configuration: {0}")]
+    Config(String),
+}
+
+impl Error {
+    /// Shorthand for [`Error::InvalidParameter`].
+    pub fn invalid(name: impl Into<String>, value: f64, expected: impl Into<String>) -> Self {
+        Error::InvalidParameter {
+            name: name.into(),
+            value,
+            expected: expected.into(),
+        }
+    }
+}
+
+/// Checks that a parameter is finite and strictly positive.
+pub fn require_positive(name: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, value, "finite and > 0"))
+    }
+}
+
+/// Checks that a parameter is finite and non-negative.
+pub fn require_non_negative(name: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, value, "finite and >= 0"))
+    }
+}
+
+/// Checks that a parameter is finite.
+pub fn require_finite(name: &str, value: f64) -> Result<()> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, value, "finite"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameter_checks_name_the_parameter_and_range() {
+        let e = require_positive("plant.J", -1.0).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "parameter `plant.J` = -1 is invalid: it must be finite and > 0"
+        );
+        assert!(require_positive("a", f64::NAN).is_err());
+        assert!(require_non_negative("a", 0.0).is_ok());
+        assert!(require_finite("a", f64::INFINITY).is_err());
+    }
+}

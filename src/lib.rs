@@ -1,0 +1,2 @@
+//! Facade of the ismh workspace.
+pub use ismh;

@@ -1,0 +1,2 @@
+//! The `ismh` command line.
+fn main() {}
