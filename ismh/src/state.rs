@@ -104,8 +104,14 @@ mod tests {
             controller: Vector1::new(3.0),
         };
         let b = a.add_scaled(2.0, &a);
-        assert_eq!(<Augmented<Vector2<f64>, Vector1<f64>> as OdeState<f64>>::DIM, 3);
-        assert_eq!([b.component(0), b.component(1), b.component(2)], [3.0, 6.0, 9.0]);
+        assert_eq!(
+            <Augmented<Vector2<f64>, Vector1<f64>> as OdeState<f64>>::DIM,
+            3
+        );
+        assert_eq!(
+            [b.component(0), b.component(1), b.component(2)],
+            [3.0, 6.0, 9.0]
+        );
         assert_eq!(b.component(3), 0.0);
         assert!(b.is_finite());
         let z = Augmented::<Vector2<f64>, Vector1<f64>>::zero();

@@ -1,0 +1,668 @@
+//! The closed-loop simulator: plant + controller + disturbances + actuator, integrated
+//! by any [`Integrator`], with the figures of merit of spec §9 accumulated at every step.
+//!
+//! Two controller modes:
+//! * [`ControllerMode::Continuous`] — the controller state (the ISM integral) is
+//!   integrated together with the plant as one [`Augmented`] state;
+//! * [`ControllerMode::Sampled`] — the controller runs at period Ts with zero-order hold:
+//!   at each sample it reads the plant, its state advances by one forward-Euler step
+//!   (as a digital implementation does), and the plant is integrated smoothly between
+//!   samples with the held input. This is the answer to sign switching collapsing an
+//!   adaptive step size.
+//!
+//! All memory is allocated when [`Simulator::run`] starts; the loop allocates nothing.
+
+use core::marker::PhantomData;
+use std::io::Write;
+
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+use crate::{
+    to_f64, Actuator, AffineSystem, Augmented, ControlOutput, Controller, Error, Exogenous,
+    Integrator, Metrics, MetricsAccumulator, OdeState, Result, Scalar, StepStats, VectorSignal,
+};
+
+/// How the controller is executed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ControllerMode<T> {
+    /// Evaluated inside every right-hand-side call; its state is integrated with the plant.
+    #[default]
+    Continuous,
+    /// Sampled at `period` with zero-order hold.
+    Sampled {
+        /// Sample period Ts > 0.
+        period: T,
+    },
+}
+
+/// Run settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationOptions<T> {
+    /// Start time t0.
+    pub start: T,
+    /// End time T.
+    pub end: T,
+    /// Spacing of the recorded trajectory (metrics use every step regardless).
+    pub output_interval: T,
+    /// Continuous or sampled controller.
+    pub mode: ControllerMode<T>,
+    /// Input-to-command conversion and limit.
+    pub actuator: Actuator<T>,
+    /// Name of the actuator command column (FJR: `voltage`).
+    pub command_name: String,
+    /// Output weight ρ of the performance output z = (u0, ρ e) for the empirical L2 gain.
+    pub output_weight: T,
+}
+
+impl<T: Scalar> Default for SimulationOptions<T> {
+    fn default() -> Self {
+        SimulationOptions {
+            start: T::zero(),
+            end: T::one(),
+            output_interval: crate::lit(1e-3),
+            mode: ControllerMode::Continuous,
+            actuator: Actuator::default(),
+            command_name: "command".into(),
+            output_weight: T::one(),
+        }
+    }
+}
+
+impl<T: Scalar> SimulationOptions<T> {
+    /// Checks times, intervals, the sample period and the actuator.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the setting and its valid range.
+    pub fn validate(&self) -> Result<()> {
+        let f = to_f64::<T>;
+        crate::error::require_finite("simulation.start", f(self.start))?;
+        crate::error::require_finite("simulation.end", f(self.end))?;
+        if self.end <= self.start {
+            return Err(Error::invalid(
+                "simulation.end",
+                f(self.end),
+                format!("greater than simulation.start = {}", self.start),
+            ));
+        }
+        crate::error::require_positive("simulation.output_interval", f(self.output_interval))?;
+        if let ControllerMode::Sampled { period } = self.mode {
+            crate::error::require_positive("simulation.mode.period", f(period))?;
+        }
+        crate::error::require_non_negative("simulation.output_weight", f(self.output_weight))?;
+        self.actuator.validate()
+    }
+}
+
+/// One recorded instant of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample<T: Scalar, const N: usize, const M: usize, const P: usize> {
+    /// Time.
+    pub t: T,
+    /// Plant state.
+    pub state: SVector<T, N>,
+    /// Reference value.
+    pub reference: T,
+    /// Tracking error.
+    pub error: SVector<T, N>,
+    /// Sliding variable.
+    pub sliding: SVector<T, M>,
+    /// Nominal control u0.
+    pub nominal: SVector<T, M>,
+    /// Switching control u1.
+    pub switching: SVector<T, M>,
+    /// Input applied to the plant (after saturation).
+    pub input: SVector<T, M>,
+    /// Actuator command (after saturation).
+    pub command: SVector<T, M>,
+    /// Matched disturbance.
+    pub matched: SVector<T, M>,
+    /// Unmatched disturbance.
+    pub unmatched: SVector<T, P>,
+}
+
+/// The outcome of a run: the trajectory on the output grid and the figures of merit.
+#[derive(Clone, Debug)]
+pub struct Run<T: Scalar, const N: usize, const M: usize, const P: usize> {
+    /// The controller's name.
+    pub controller: String,
+    /// Column names of [`Run::write_csv`], in order.
+    pub columns: Vec<String>,
+    /// The recorded samples.
+    pub trajectory: Vec<Sample<T, N, M, P>>,
+    /// Figures of merit over the part of the run that was simulated.
+    pub metrics: Metrics,
+    /// Why the run stopped early, if it did; the trajectory and metrics then cover
+    /// [start, time of failure].
+    pub failure: Option<Error>,
+}
+
+fn fmt_value(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || (1e-4..1e15).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+impl<T: Scalar, const N: usize, const M: usize, const P: usize> Run<T, N, M, P> {
+    /// Writes the trajectory as CSV with a header row of [`Run::columns`].
+    ///
+    /// # Errors
+    /// Any I/O error of the writer.
+    pub fn write_csv<W: Write>(&self, mut w: W) -> std::io::Result<()> {
+        writeln!(w, "{}", self.columns.join(","))?;
+        let mut row: Vec<f64> = Vec::with_capacity(self.columns.len());
+        for s in &self.trajectory {
+            row.clear();
+            row.push(to_f64(s.t));
+            row.extend(s.state.iter().map(|v| to_f64(*v)));
+            row.push(to_f64(s.reference));
+            row.extend(s.error.iter().map(|v| to_f64(*v)));
+            for v in [
+                &s.sliding,
+                &s.nominal,
+                &s.switching,
+                &s.input,
+                &s.command,
+                &s.matched,
+            ] {
+                row.extend(v.iter().map(|v| to_f64(*v)));
+            }
+            row.extend(s.unmatched.iter().map(|v| to_f64(*v)));
+            let line: Vec<String> = row.iter().map(|v| fmt_value(*v)).collect();
+            writeln!(w, "{}", line.join(","))?;
+        }
+        Ok(())
+    }
+
+    /// `Ok(self)` when the run reached its end time, the failure otherwise.
+    ///
+    /// # Errors
+    /// The error that stopped the run.
+    pub fn completed(self) -> Result<Self> {
+        match self.failure {
+            None => Ok(self),
+            Some(e) => Err(e),
+        }
+    }
+}
+
+/// The closed-loop simulator; configure with the builder methods, then [`Simulator::run`].
+///
+/// ```
+/// # use ismh::*;
+/// # use nalgebra::{SMatrix, SVector, Vector1, Vector2};
+/// // A double integrator regulated by a PD controller, integrated by a tiny Euler.
+/// struct Plant;
+/// impl AffineSystem<f64, 2, 1, 1> for Plant {
+///     fn drift(&self, x: &SVector<f64, 2>, _: f64) -> SVector<f64, 2> { Vector2::new(x[1], 0.0) }
+///     fn input_matrix(&self, _: &SVector<f64, 2>, _: f64) -> SMatrix<f64, 2, 1> { Vector2::new(0.0, 1.0) }
+///     fn unmatched_matrix(&self, _: &SVector<f64, 2>, _: f64) -> SMatrix<f64, 2, 1> { Vector2::new(1.0, 0.0) }
+/// }
+/// struct Pd;
+/// impl Controller<f64, 2, 1, 1> for Pd {
+///     type State = SVector<f64, 0>;
+///     fn name(&self) -> &str { "pd" }
+///     fn start(&mut self, _: f64, _: &SVector<f64, 2>, _: &Exogenous<f64, 1, 1>) -> Self::State { SVector::zeros() }
+///     fn evaluate(&self, _: f64, x: &SVector<f64, 2>, _: &Self::State, _: &Exogenous<f64, 1, 1>)
+///         -> (ControlOutput<f64, 2, 1>, Self::State) {
+///         let u = Vector1::new(-4.0 * x[0] - 4.0 * x[1]);
+///         (ControlOutput { input: u, nominal: u, switching: Vector1::zeros(), sliding: Vector1::zeros(),
+///                          error: -x, reference: 0.0 }, SVector::zeros())
+///     }
+/// }
+/// struct Euler(f64);
+/// impl Integrator<f64> for Euler {
+///     type Workspace<S: OdeState<f64>> = ();
+///     fn name(&self) -> &'static str { "euler" }
+///     fn order(&self) -> u32 { 1 }
+///     fn workspace<S: OdeState<f64>>(&self) -> Result<()> { Ok(()) }
+///     fn restart<S: OdeState<f64>>(&self, _: &mut ()) {}
+///     fn step<S: OdeState<f64>, F: FnMut(f64, &S) -> S>(&self, _: &mut (), f: &mut F, t: &mut f64,
+///         y: &mut S, t_end: f64, stats: &mut StepStats) -> Result<()> {
+///         let last = t_end - *t <= self.0 * (1.0 + 1e-9); // land exactly on t_end
+///         let h = if last { t_end - *t } else { self.0 };
+///         *y = y.add_scaled(h, &f(*t, y));
+///         *t = if last { t_end } else { *t + h };
+///         stats.rhs_evals += 1; stats.steps_accepted += 1; Ok(())
+///     }
+/// }
+/// let zero = [Waveform::Zero];
+/// let run = Simulator::new(Plant, Pd, Euler(1e-3), zero.clone(), zero)
+///     .initial_state(Vector2::new(1.0, 0.0))
+///     .horizon(0.0, 10.0)
+///     .run()
+///     .unwrap();
+/// assert!(run.trajectory.last().unwrap().state.norm() < 1e-2);
+/// assert_eq!(run.metrics.stats.steps_accepted, 10_000);
+/// ```
+pub struct Simulator<T, Pl, C, I, Wm, Wu, const N: usize, const M: usize, const P: usize>
+where
+    T: Scalar,
+{
+    /// The plant.
+    pub plant: Pl,
+    /// The controller.
+    pub controller: C,
+    /// The integrator.
+    pub integrator: I,
+    /// The matched disturbance w_m.
+    pub matched: Wm,
+    /// The unmatched disturbance w_u.
+    pub unmatched: Wu,
+    /// The plant state at the start time.
+    pub initial_state: SVector<T, N>,
+    /// Run settings.
+    pub options: SimulationOptions<T>,
+    _dims: PhantomData<([T; M], [T; P])>,
+}
+
+impl<T, Pl, C, I, Wm, Wu, const N: usize, const M: usize, const P: usize>
+    Simulator<T, Pl, C, I, Wm, Wu, N, M, P>
+where
+    T: Scalar,
+    Pl: AffineSystem<T, N, M, P>,
+    C: Controller<T, N, M, P>,
+    I: Integrator<T>,
+    Wm: VectorSignal<T, M>,
+    Wu: VectorSignal<T, P>,
+{
+    /// A simulator with default options (t ∈ [0, 1], output every 1 ms, continuous
+    /// controller, unit actuator, x(0) = 0).
+    pub fn new(plant: Pl, controller: C, integrator: I, matched: Wm, unmatched: Wu) -> Self {
+        Simulator {
+            plant,
+            controller,
+            integrator,
+            matched,
+            unmatched,
+            initial_state: SVector::zeros(),
+            options: SimulationOptions::default(),
+            _dims: PhantomData,
+        }
+    }
+
+    /// Sets the initial plant state.
+    pub fn initial_state(mut self, x0: SVector<T, N>) -> Self {
+        self.initial_state = x0;
+        self
+    }
+
+    /// Sets the time interval [start, end].
+    pub fn horizon(mut self, start: T, end: T) -> Self {
+        self.options.start = start;
+        self.options.end = end;
+        self
+    }
+
+    /// Sets the spacing of the recorded trajectory.
+    pub fn output_interval(mut self, dt: T) -> Self {
+        self.options.output_interval = dt;
+        self
+    }
+
+    /// Sets the controller mode.
+    pub fn mode(mut self, mode: ControllerMode<T>) -> Self {
+        self.options.mode = mode;
+        self
+    }
+
+    /// Sets the actuator and the name of its command.
+    pub fn actuator(mut self, actuator: Actuator<T>, command_name: &str) -> Self {
+        self.options.actuator = actuator;
+        self.options.command_name = command_name.into();
+        self
+    }
+
+    /// Sets the output weight ρ of z = (u0, ρ e).
+    pub fn output_weight(mut self, rho: T) -> Self {
+        self.options.output_weight = rho;
+        self
+    }
+
+    /// Replaces all options at once.
+    pub fn options(mut self, options: SimulationOptions<T>) -> Self {
+        self.options = options;
+        self
+    }
+
+    /// Column names of the trajectory file.
+    pub fn columns(&self) -> Vec<String> {
+        let suffixed = |base: &str, k: usize| -> Vec<String> {
+            if k == 1 {
+                vec![base.to_string()]
+            } else {
+                (1..=k).map(|i| format!("{base}_{i}")).collect()
+            }
+        };
+        let mut c = vec!["t".to_string()];
+        c.extend((0..N).map(|i| self.plant.state_name(i)));
+        c.push(self.controller.reference_name());
+        c.extend((0..N).map(|i| self.controller.error_name(i)));
+        c.extend(suffixed("s", M));
+        c.extend(suffixed("u0", M));
+        c.extend(suffixed("u1", M));
+        c.extend((0..M).map(|i| self.plant.input_name(i)));
+        c.extend(suffixed(&self.options.command_name, M));
+        c.extend(suffixed("w_m", M));
+        c.extend(suffixed("w_u", P));
+        c
+    }
+
+    /// Runs the simulation; a run-time failure is an error.
+    ///
+    /// # Errors
+    /// Invalid options, or the failure that stopped the run.
+    pub fn run(&mut self) -> Result<Run<T, N, M, P>> {
+        self.run_keeping_partial()?.completed()
+    }
+
+    /// Runs the simulation and keeps what was computed when it fails: the result's
+    /// `failure` says why and when.
+    ///
+    /// # Errors
+    /// Only set-up errors (invalid options, integrator configuration).
+    pub fn run_keeping_partial(&mut self) -> Result<Run<T, N, M, P>> {
+        self.options.validate()?;
+        if !self.initial_state.iter().all(|v| v.is_finite()) {
+            return Err(Error::Config(format!(
+                "initial state {:?} has a non-finite component",
+                self.initial_state.as_slice()
+            )));
+        }
+        let opts = &self.options;
+        let (t0, t_end, dt) = (opts.start, opts.end, opts.output_interval);
+        let span = to_f64(t_end - t0);
+        let n_outputs = (span / to_f64(dt) + 1e-9).floor() as usize + 2;
+        let mut trajectory = Vec::with_capacity(n_outputs);
+        let columns = self.columns();
+        let mut metrics =
+            MetricsAccumulator::<T, N, M>::new(t0, opts.actuator.limit, opts.output_weight);
+        let mut stats = StepStats::default();
+        let mut recorder = Recorder {
+            trajectory: &mut trajectory,
+            metrics: &mut metrics,
+            t0,
+            dt,
+            next_output: 0,
+            end: t_end,
+            done: false,
+        };
+        let exo0 = exogenous(&self.matched, &self.unmatched, t0);
+        let state0 = self.controller.start(t0, &self.initial_state, &exo0);
+        let outcome = match opts.mode {
+            ControllerMode::Continuous => self.run_continuous(state0, &mut recorder, &mut stats),
+            ControllerMode::Sampled { period } => {
+                self.run_sampled(state0, period, &mut recorder, &mut stats)
+            }
+        };
+        let failure = outcome.err();
+        let metrics = metrics.finish(stats);
+        Ok(Run {
+            controller: self.controller.name().to_string(),
+            columns,
+            trajectory,
+            metrics,
+            failure,
+        })
+    }
+
+    fn run_continuous(
+        &self,
+        state0: C::State,
+        rec: &mut Recorder<'_, T, N, M, P>,
+        stats: &mut StepStats,
+    ) -> Result<()> {
+        let Simulator {
+            plant,
+            controller,
+            integrator,
+            matched,
+            unmatched,
+            options,
+            ..
+        } = self;
+        let actuator = &options.actuator;
+        let mut rhs = |t: T, y: &Augmented<SVector<T, N>, C::State>| {
+            let exo = exogenous(matched, unmatched, t);
+            let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
+            let (u, _) = actuator.apply(&out.input);
+            Augmented {
+                plant: plant.dynamics(&y.plant, t, &u, &exo.matched, &exo.unmatched),
+                controller: rate,
+            }
+        };
+        let observe = |t: T, y: &Augmented<SVector<T, N>, C::State>| {
+            let exo = exogenous(matched, unmatched, t);
+            let (out, _) = controller.evaluate(t, &y.plant, &y.controller, &exo);
+            let (input, command) = actuator.apply(&out.input);
+            sample(t, &y.plant, &out, input, command, &exo)
+        };
+        let mut workspace = integrator.workspace::<Augmented<SVector<T, N>, C::State>>()?;
+        let mut t = options.start;
+        let mut y = Augmented {
+            plant: self.initial_state,
+            controller: state0,
+        };
+        let first = checked(observe(t, &y))?;
+        rec.step(&first);
+        rec.output_due(&first);
+        let dense = integrator.has_dense_output();
+        while t < options.end {
+            let target = if dense {
+                options.end
+            } else {
+                rec.next_output_time().min(options.end)
+            };
+            integrator.step(&mut workspace, &mut rhs, &mut t, &mut y, target, stats)?;
+            let now = checked(observe(t, &y))?;
+            rec.step(&now);
+            if dense {
+                while rec.next_output_time() < t {
+                    let tk = rec.next_output_time();
+                    match integrator.interpolate(&workspace, tk) {
+                        Some(yk) => rec.output_due(&checked(observe(tk, &yk))?),
+                        None => break,
+                    }
+                }
+            }
+            rec.output_due(&now);
+        }
+        Ok(())
+    }
+
+    fn run_sampled(
+        &self,
+        mut state: C::State,
+        period: T,
+        rec: &mut Recorder<'_, T, N, M, P>,
+        stats: &mut StepStats,
+    ) -> Result<()> {
+        let Simulator {
+            plant,
+            controller,
+            integrator,
+            matched,
+            unmatched,
+            options,
+            ..
+        } = self;
+        let actuator = &options.actuator;
+        let mut workspace = integrator.workspace::<SVector<T, N>>()?;
+        let dense = integrator.has_dense_output();
+        let (t0, end) = (options.start, options.end);
+        let mut x = self.initial_state;
+        let mut t = t0;
+        let mut k: u64 = 0;
+        while t < end {
+            // Controller sample at t_k: compute and hold.
+            let exo = exogenous(matched, unmatched, t);
+            let (held, rate) = controller.evaluate(t, &x, &state, &exo);
+            let (input, command) = actuator.apply(&held.input);
+            let now = checked(sample(t, &x, &held, input, command, &exo))?;
+            // At k > 0 this repeats the instant t with the new command: the jump counts
+            // in the command variation, nothing in the integrals.
+            rec.step(&now);
+            rec.output_due(&now);
+            k += 1;
+            let next_sample = (t0 + period * crate::lit(k as f64)).min(end);
+            let held_state = state;
+            state = state.add_scaled(next_sample - t, &rate);
+            integrator.restart(&mut workspace);
+            let mut rhs = |tau: T, x: &SVector<T, N>| {
+                let w = exogenous(matched, unmatched, tau);
+                plant.dynamics(x, tau, &input, &w.matched, &w.unmatched)
+            };
+            // Between samples only the plant moves; diagnostics use the held control.
+            let observe = |tau: T, x: &SVector<T, N>| {
+                let w = exogenous(matched, unmatched, tau);
+                let (out, _) = controller.evaluate(tau, x, &held_state, &w);
+                let held_out = ControlOutput {
+                    input: held.input,
+                    nominal: held.nominal,
+                    switching: held.switching,
+                    ..out
+                };
+                sample(tau, x, &held_out, input, command, &w)
+            };
+            while t < next_sample {
+                let target = if dense {
+                    next_sample
+                } else {
+                    rec.next_output_time().min(next_sample)
+                };
+                integrator.step(&mut workspace, &mut rhs, &mut t, &mut x, target, stats)?;
+                let now = checked(observe(t, &x))?;
+                rec.step(&now);
+                if dense {
+                    while rec.next_output_time() < t {
+                        let tk = rec.next_output_time();
+                        match integrator.interpolate(&workspace, tk) {
+                            Some(xk) => rec.output_due(&checked(observe(tk, &xk))?),
+                            None => break,
+                        }
+                    }
+                }
+                if t < next_sample {
+                    rec.output_due(&now);
+                }
+            }
+            t = next_sample;
+        }
+        // The final instant: the state reached at the end with the state of the last sample.
+        let exo = exogenous(matched, unmatched, t);
+        let (out, _) = controller.evaluate(t, &x, &state, &exo);
+        let (input, command) = actuator.apply(&out.input);
+        rec.output_due(&checked(sample(t, &x, &out, input, command, &exo))?);
+        Ok(())
+    }
+}
+
+fn exogenous<T: Scalar, Wm, Wu, const M: usize, const P: usize>(
+    matched: &Wm,
+    unmatched: &Wu,
+    t: T,
+) -> Exogenous<T, M, P>
+where
+    Wm: VectorSignal<T, M>,
+    Wu: VectorSignal<T, P>,
+{
+    Exogenous {
+        matched: matched.value(t),
+        unmatched: unmatched.value(t),
+        unmatched_rate: unmatched.derivative(t),
+    }
+}
+
+#[inline]
+fn sample<T: Scalar, const N: usize, const M: usize, const P: usize>(
+    t: T,
+    x: &SVector<T, N>,
+    out: &ControlOutput<T, N, M>,
+    input: SVector<T, M>,
+    command: SVector<T, M>,
+    exo: &Exogenous<T, M, P>,
+) -> Sample<T, N, M, P> {
+    Sample {
+        t,
+        state: *x,
+        reference: out.reference,
+        error: out.error,
+        sliding: out.sliding,
+        nominal: out.nominal,
+        switching: out.switching,
+        input,
+        command,
+        matched: exo.matched,
+        unmatched: exo.unmatched,
+    }
+}
+
+fn checked<T: Scalar, const N: usize, const M: usize, const P: usize>(
+    s: Sample<T, N, M, P>,
+) -> Result<Sample<T, N, M, P>> {
+    let finite = |v: &[T]| v.iter().all(|x| x.is_finite());
+    let what = if !finite(s.state.as_slice()) {
+        "plant state"
+    } else if !finite(s.input.as_slice()) || !finite(s.command.as_slice()) {
+        "control input"
+    } else if !finite(s.sliding.as_slice()) || !finite(s.error.as_slice()) {
+        "controller output"
+    } else {
+        return Ok(s);
+    };
+    Err(Error::NonFinite {
+        what: what.into(),
+        t: to_f64(s.t),
+        detail: format!(", state = {:?}", s.state.as_slice()),
+    })
+}
+
+/// Writes samples on the output grid and feeds the metrics at every step.
+struct Recorder<'a, T: Scalar, const N: usize, const M: usize, const P: usize> {
+    trajectory: &'a mut Vec<Sample<T, N, M, P>>,
+    metrics: &'a mut MetricsAccumulator<T, N, M>,
+    t0: T,
+    dt: T,
+    next_output: u64,
+    end: T,
+    done: bool,
+}
+
+impl<T: Scalar, const N: usize, const M: usize, const P: usize> Recorder<'_, T, N, M, P> {
+    fn next_output_time(&self) -> T {
+        (self.t0 + self.dt * crate::lit(self.next_output as f64)).min(self.end)
+    }
+
+    fn step(&mut self, s: &Sample<T, N, M, P>) {
+        self.metrics.record(
+            s.t,
+            &s.error,
+            &s.command,
+            &s.nominal,
+            &s.sliding,
+            &s.unmatched,
+        );
+    }
+
+    fn output_due(&mut self, s: &Sample<T, N, M, P>) {
+        if self.done || s.t < self.next_output_time() {
+            return;
+        }
+        // The capacity was sized for the whole grid; never grow inside the loop.
+        if self.trajectory.len() < self.trajectory.capacity() {
+            self.trajectory.push(*s);
+        }
+        if s.t >= self.end {
+            self.done = true;
+            return;
+        }
+        while self.next_output_time() <= s.t {
+            self.next_output += 1;
+        }
+    }
+}

@@ -1,0 +1,86 @@
+//! The system class of spec §1, equations [6]–[7]:
+//!
+//! ```text
+//! ẋ = f(x,t) + B(x,t) u + B(x,t) w_m + B⊥(x,t) w_u
+//! ```
+//!
+//! with x ∈ Rᴺ, u, w_m ∈ Rᴹ (matched), w_u ∈ Rᴾ (unmatched), rank B = M and
+//! Bᵀ B⊥ = 0. The dimensions are const generics, so every vector lives on the stack.
+
+use nalgebra::{SMatrix, SVector};
+
+use crate::Scalar;
+
+/// A control-affine system with matched and unmatched disturbance channels (spec §1).
+///
+/// Implement the three maps; [`AffineSystem::dynamics`] assembles the right-hand side.
+///
+/// # Example
+/// A double integrator with force input and an unmatched disturbance on the position:
+/// ```
+/// use ismh::{AffineSystem, Scalar};
+/// use nalgebra::{SMatrix, SVector, Vector2, Vector1};
+///
+/// struct DoubleIntegrator;
+/// impl AffineSystem<f64, 2, 1, 1> for DoubleIntegrator {
+///     fn drift(&self, x: &SVector<f64, 2>, _t: f64) -> SVector<f64, 2> { Vector2::new(x[1], 0.0) }
+///     fn input_matrix(&self, _x: &SVector<f64, 2>, _t: f64) -> SMatrix<f64, 2, 1> { Vector2::new(0.0, 1.0) }
+///     fn unmatched_matrix(&self, _x: &SVector<f64, 2>, _t: f64) -> SMatrix<f64, 2, 1> { Vector2::new(1.0, 0.0) }
+/// }
+/// let xdot = DoubleIntegrator.dynamics(&Vector2::new(0.0, 2.0), 0.0,
+///     &Vector1::new(1.0), &Vector1::new(0.5), &Vector1::new(3.0));
+/// assert_eq!(xdot, Vector2::new(5.0, 1.5));
+/// ```
+pub trait AffineSystem<T: Scalar, const N: usize, const M: usize, const P: usize> {
+    /// The drift f(x, t).
+    fn drift(&self, x: &SVector<T, N>, t: T) -> SVector<T, N>;
+
+    /// The input matrix B(x, t) (N × M, rank M).
+    fn input_matrix(&self, x: &SVector<T, N>, t: T) -> SMatrix<T, N, M>;
+
+    /// The unmatched disturbance matrix B⊥(x, t) (N × P, Bᵀ B⊥ = 0).
+    fn unmatched_matrix(&self, x: &SVector<T, N>, t: T) -> SMatrix<T, N, P>;
+
+    /// The right-hand side f + B(u + w_m) + B⊥ w_u of spec [6].
+    #[inline]
+    fn dynamics(
+        &self,
+        x: &SVector<T, N>,
+        t: T,
+        u: &SVector<T, M>,
+        w_m: &SVector<T, M>,
+        w_u: &SVector<T, P>,
+    ) -> SVector<T, N> {
+        self.drift(x, t) + self.input_matrix(x, t) * (u + w_m) + self.unmatched_matrix(x, t) * w_u
+    }
+
+    /// Name of state component `i`, for files and plots (default `x1`, `x2`, …).
+    fn state_name(&self, i: usize) -> String {
+        format!("x{}", i + 1)
+    }
+
+    /// Name of input component `i` (default `u1`, `u2`, …).
+    fn input_name(&self, i: usize) -> String {
+        format!("u{}", i + 1)
+    }
+}
+
+/// Largest |Bᵀ B⊥| entry relative to ‖B‖‖B⊥‖ at (x, t): zero when the channels are
+/// orthogonal as spec §1 requires. Useful to check a new plant.
+pub fn channel_coupling<T, S, const N: usize, const M: usize, const P: usize>(
+    system: &S,
+    x: &SVector<T, N>,
+    t: T,
+) -> T
+where
+    T: Scalar,
+    S: AffineSystem<T, N, M, P>,
+{
+    let b = system.input_matrix(x, t);
+    let bp = system.unmatched_matrix(x, t);
+    let scale = b.norm() * bp.norm();
+    if scale == T::zero() {
+        return T::zero();
+    }
+    (b.transpose() * bp).amax() / scale
+}
