@@ -1,0 +1,699 @@
+//! Dormand–Prince 5(4) with Hairer's step-size control and dense output.
+//!
+//! A port of the step logic of Hairer's `DOPCOR` (the core of `dopri5.f`) to the
+//! one-step-at-a-time [`Integrator`] interface: the same tableau, error norm, PI step-size
+//! controller (Lund stabilisation), starting-step heuristic `HINIT`, step-size underflow
+//! test and continuous extension `CONTD5`. Stiffness detection is not implemented.
+//!
+//! ## Reference
+//! E. Hairer, S. P. Nørsett and G. Wanner, *Solving Ordinary Differential Equations I:
+//! Nonstiff Problems*, 2nd ed., Springer 1993, §II.4 (automatic step-size control,
+//! starting step size), §II.5 (the Dormand–Prince pair, Table 5.2; dense output); Hairer's
+//! Fortran code `dopri5.f` (subroutines `DOPCOR`, `HINIT`, `CONTD5`); for the stabilised
+//! (PI) step-size control, K. Gustafsson, ACM TOMS 17 (1991) 533–554.
+
+use ismh::error::require_positive;
+use ismh::{lit, to_f64, Error, Integrator, OdeState, Result, Scalar, StepStats};
+use serde::{Deserialize, Serialize};
+
+use crate::tableau::{self, combine, D, E, STAGES};
+
+/// A relative or absolute tolerance: one value for every component, or one per component.
+///
+/// Deserializes from a number or from a list of numbers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Tolerance {
+    /// The same tolerance for every component (Hairer's `ITOL = 0`).
+    Scalar(f64),
+    /// One tolerance per state component, in [`OdeState::component`] order (`ITOL = 1`).
+    PerComponent(Vec<f64>),
+}
+
+impl Tolerance {
+    /// The tolerance of component `i`; NaN for an index beyond a per-component list
+    /// (which [`Integrator::workspace`] rules out by checking the length).
+    #[inline]
+    pub fn get(&self, i: usize) -> f64 {
+        match self {
+            Tolerance::Scalar(v) => *v,
+            Tolerance::PerComponent(v) => v.get(i).copied().unwrap_or(f64::NAN),
+        }
+    }
+
+    /// Checks that every value is finite and > 0; `name` is used in the error.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming `name` (with the index of a bad entry).
+    pub fn validate(&self, name: &str) -> Result<()> {
+        match self {
+            Tolerance::Scalar(v) => require_positive(name, *v),
+            Tolerance::PerComponent(values) => values
+                .iter()
+                .enumerate()
+                .try_for_each(|(i, v)| require_positive(&format!("{name}[{i}]"), *v)),
+        }
+    }
+
+    /// Checks that a per-component tolerance has `dim` entries.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for `what` when the length differs.
+    pub fn check_len(&self, what: &str, dim: usize) -> Result<()> {
+        match self {
+            Tolerance::PerComponent(values) if values.len() != dim => {
+                Err(Error::DimensionMismatch {
+                    what: what.into(),
+                    expected: dim,
+                    found: values.len(),
+                })
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+impl From<f64> for Tolerance {
+    fn from(value: f64) -> Self {
+        Tolerance::Scalar(value)
+    }
+}
+
+impl From<Vec<f64>> for Tolerance {
+    fn from(values: Vec<f64>) -> Self {
+        Tolerance::PerComponent(values)
+    }
+}
+
+impl<const N: usize> From<[f64; N]> for Tolerance {
+    fn from(values: [f64; N]) -> Self {
+        Tolerance::PerComponent(values.to_vec())
+    }
+}
+
+/// The Dormand–Prince 5(4) pair with adaptive step size, order 5, as in Hairer's
+/// `dopri5.f`.
+///
+/// Each attempted step costs six right-hand-side evaluations (the seventh stage is the
+/// first of the next step, FSAL); the first step of a workspace costs one more for
+/// `f(t₀, y₀)` and, without [`Dopri5::initial_step`], one more for the starting-step
+/// heuristic — so a run of `n` attempted steps uses `6n + 2` evaluations, as Hairer's
+/// `NFCN` counts them, plus one per [`Integrator::restart`].
+///
+/// The local error of the embedded fourth-order solution is measured in the norm
+/// `err = sqrt((1/n) Σ (eᵢ/skᵢ)²)`, `skᵢ = atolᵢ + rtolᵢ·max(|yᵢ|, |ŷᵢ|)`; a step is
+/// accepted when `err ≤ 1`, and the fifth-order solution is propagated. The new step size
+/// comes from Hairer's PI controller: `fac = err^(0.2 − 0.75β) / facold^β / safety`,
+/// clamped so that `fac_min ≤ h_new/h ≤ fac_max`; a step right after a rejection may not
+/// grow, and `h ≤ max_step`.
+///
+/// Differences from `dopri5.f`, all forced by stepping towards many successive `t_end`:
+/// the step size, FSAL derivative and controller state persist in the workspace between
+/// calls; after a step that was shortened to land on `t_end`, the next one starts from
+/// the step the controller had proposed before the shortening (or Hairer's `h_new` if that
+/// is larger, or if the shortened step's error asks for a smaller step), so closely
+/// spaced output times do not throttle the step size; a trial step with a non-finite result is rejected with
+/// the largest decrease instead of being compared with the tolerance; and the
+/// right-hand-side count only includes evaluations that happen (`dopri5.f` adds 2 even
+/// when it skips `HINIT`).
+///
+/// ## Reference
+/// Hairer, Nørsett & Wanner, *Solving Ordinary Differential Equations I*, 2nd ed., 1993,
+/// §II.4–II.5, and `dopri5.f` (`DOPCOR`, `HINIT`, `CONTD5`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Dopri5 {
+    /// Relative tolerance (`RTOL`), finite and > 0.
+    pub rtol: Tolerance,
+    /// Absolute tolerance (`ATOL`), finite and > 0.
+    pub atol: Tolerance,
+    /// Largest step size (`WORK(6)`, `HMAX`); `None` = unlimited.
+    pub max_step: Option<f64>,
+    /// First step size (`H` on entry); `None` = Hairer's `HINIT` heuristic.
+    pub initial_step: Option<f64>,
+    /// Largest number of attempted steps per workspace (`NMAX`), ≥ 1.
+    pub max_steps: u64,
+    /// Safety factor of the controller (`WORK(2)`, `SAFE`), in (1e-4, 1).
+    pub safety: f64,
+    /// Smallest ratio `h_new/h` (`WORK(3)`, `FAC1`), in (0, 1].
+    pub fac_min: f64,
+    /// Largest ratio `h_new/h` (`WORK(4)`, `FAC2`), finite and ≥ 1.
+    pub fac_max: f64,
+    /// Lund stabilisation exponent `β` of the PI controller (`WORK(5)`), in [0, 0.2].
+    pub beta: f64,
+    /// Unit roundoff used by the step-size underflow test (`WORK(1)`), in (1e-35, 1).
+    pub uround: f64,
+}
+
+impl Default for Dopri5 {
+    /// `rtol = 1e-6`, `atol = 1e-9` and Hairer's defaults for everything else.
+    fn default() -> Self {
+        Dopri5 {
+            rtol: Tolerance::Scalar(1e-6),
+            atol: Tolerance::Scalar(1e-9),
+            max_step: None,
+            initial_step: None,
+            max_steps: 100_000,
+            safety: 0.9,
+            fac_min: 0.2,
+            fac_max: 10.0,
+            beta: 0.04,
+            uround: 2.3e-16,
+        }
+    }
+}
+
+impl Dopri5 {
+    /// The integrator with the given tolerances and Hairer's defaults otherwise.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless every tolerance is finite and > 0.
+    pub fn new(rtol: impl Into<Tolerance>, atol: impl Into<Tolerance>) -> Result<Self> {
+        let integrator = Dopri5 {
+            rtol: rtol.into(),
+            atol: atol.into(),
+            ..Dopri5::default()
+        };
+        integrator.validate()?;
+        Ok(integrator)
+    }
+
+    /// Limits the step size to `max_step`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `max_step` is finite and > 0.
+    pub fn with_max_step(mut self, max_step: f64) -> Result<Self> {
+        require_positive("integrator.max_step", max_step)?;
+        self.max_step = Some(max_step);
+        Ok(self)
+    }
+
+    /// Starts with step size `initial_step` instead of the `HINIT` heuristic.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `initial_step` is finite and > 0.
+    pub fn with_initial_step(mut self, initial_step: f64) -> Result<Self> {
+        require_positive("integrator.initial_step", initial_step)?;
+        self.initial_step = Some(initial_step);
+        Ok(self)
+    }
+
+    /// Allows at most `max_steps` attempted steps per workspace.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] when `max_steps` is 0.
+    pub fn with_max_steps(mut self, max_steps: u64) -> Result<Self> {
+        if max_steps == 0 {
+            return Err(Error::invalid("integrator.max_steps", 0.0, "at least 1"));
+        }
+        self.max_steps = max_steps;
+        Ok(self)
+    }
+
+    /// Checks every parameter (also done by [`Integrator::workspace`], so a configuration
+    /// read from a file is checked before it is used).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the first bad parameter.
+    pub fn validate(&self) -> Result<()> {
+        self.rtol.validate("integrator.rtol")?;
+        self.atol.validate("integrator.atol")?;
+        if let Some(h) = self.max_step {
+            require_positive("integrator.max_step", h)?;
+        }
+        if let Some(h) = self.initial_step {
+            require_positive("integrator.initial_step", h)?;
+        }
+        if self.max_steps == 0 {
+            return Err(Error::invalid("integrator.max_steps", 0.0, "at least 1"));
+        }
+        let in_range = |name: &str, v: f64, ok: bool, expected: &str| {
+            if v.is_finite() && ok {
+                Ok(())
+            } else {
+                Err(Error::invalid(name, v, expected))
+            }
+        };
+        let s = self.safety;
+        in_range("integrator.safety", s, s > 1e-4 && s < 1.0, "in (1e-4, 1)")?;
+        let f = self.fac_min;
+        in_range("integrator.fac_min", f, f > 0.0 && f <= 1.0, "in (0, 1]")?;
+        let f = self.fac_max;
+        in_range("integrator.fac_max", f, f >= 1.0, "finite and >= 1")?;
+        let b = self.beta;
+        in_range(
+            "integrator.beta",
+            b,
+            (0.0..=0.2).contains(&b),
+            "in [0, 0.2]",
+        )?;
+        let u = self.uround;
+        in_range(
+            "integrator.uround",
+            u,
+            u > 1e-35 && u < 1.0,
+            "in (1e-35, 1)",
+        )?;
+        Ok(())
+    }
+
+    /// The error scale `skᵢ = atolᵢ + rtolᵢ·magnitude` of component `i`.
+    #[inline(always)]
+    fn scale<T: Scalar>(&self, i: usize, magnitude: T) -> T {
+        lit::<T>(self.atol.get(i)) + lit::<T>(self.rtol.get(i)) * magnitude
+    }
+
+    /// Hairer's `HINIT` with `IORD = 5`: a first guess `h₀ = 0.01‖y₀‖/‖f₀‖`, one explicit
+    /// Euler step to estimate the second derivative, then `h` such that
+    /// `h⁵ · max(‖f₀‖, ‖y''‖) = 0.01`, at most `100 h₀` and `hmax`. One rhs evaluation.
+    fn hinit<T, S, F>(&self, rhs: &mut F, t: T, y: &S, f0: &S, hmax: T, stats: &mut StepStats) -> T
+    where
+        T: Scalar,
+        S: OdeState<T>,
+        F: FnMut(T, &S) -> S,
+    {
+        let (mut dnf, mut dny) = (T::zero(), T::zero());
+        for i in 0..S::DIM {
+            let sk = self.scale(i, y.component(i).abs());
+            dnf += (f0.component(i) / sk).powi(2);
+            dny += (y.component(i) / sk).powi(2);
+        }
+        let tiny = lit::<T>(1e-10);
+        let mut h = if dnf <= tiny || dny <= tiny {
+            lit::<T>(1e-6)
+        } else {
+            (dny / dnf).sqrt() * lit::<T>(0.01)
+        };
+        h = h.min(hmax);
+        let f1 = rhs(t + h, &y.add_scaled(h, f0));
+        stats.rhs_evals += 1;
+        let mut der2 = T::zero();
+        for i in 0..S::DIM {
+            let sk = self.scale(i, y.component(i).abs());
+            der2 += ((f1.component(i) - f0.component(i)) / sk).powi(2);
+        }
+        let der2 = der2.sqrt() / h;
+        let der12 = der2.abs().max(dnf.sqrt());
+        let h1 = if der12 <= lit::<T>(1e-15) {
+            lit::<T>(1e-6).max(h.abs() * lit::<T>(1e-3))
+        } else {
+            (lit::<T>(0.01) / der12).powf(lit::<T>(0.2))
+        };
+        let h = (h * lit::<T>(100.0)).min(h1).min(hmax);
+        if h.is_finite() && h > T::zero() {
+            h
+        } else {
+            lit::<T>(1e-6).min(hmax)
+        }
+    }
+}
+
+/// What the last accepted step left for dense output: Hairer's `RCONT1..RCONT5`.
+#[derive(Clone, Copy, Debug)]
+struct DenseStep<T, S> {
+    t_old: T,
+    h: T,
+    rcont: [S; 5],
+}
+
+/// Scratch memory of [`Dopri5`]: the step size, FSAL derivative and controller state
+/// carried from step to step, counters, and the dense-output coefficients of the last
+/// accepted step.
+#[derive(Clone, Debug)]
+pub struct Dopri5Workspace<T, S> {
+    k1: S,
+    k1_valid: bool,
+    h: Option<T>,
+    facold: T,
+    last_rejected: bool,
+    attempts: u64,
+    accepted: u64,
+    rejected: u64,
+    dense: Option<DenseStep<T, S>>,
+}
+
+impl<T: Scalar, S: OdeState<T>> Dopri5Workspace<T, S> {
+    fn new() -> Self {
+        Dopri5Workspace {
+            k1: S::zero(),
+            k1_valid: false,
+            h: None,
+            facold: lit(1e-4),
+            last_rejected: false,
+            attempts: 0,
+            accepted: 0,
+            rejected: 0,
+            dense: None,
+        }
+    }
+
+    /// The step size the next attempt will start from (`None` before the first step).
+    pub fn step_size(&self) -> Option<T> {
+        self.h
+    }
+
+    /// Attempted steps so far (Hairer's `NSTEP`), the quantity limited by `max_steps`.
+    pub fn attempts(&self) -> u64 {
+        self.attempts
+    }
+
+    /// Accepted steps so far (`NACCPT`).
+    pub fn accepted(&self) -> u64 {
+        self.accepted
+    }
+
+    /// Rejected steps so far, counted as Hairer's `NREJCT`: rejections before the first
+    /// accepted step (a too-optimistic starting step) are not counted.
+    pub fn rejected(&self) -> u64 {
+        self.rejected
+    }
+
+    /// `(t_old, h)` of the last accepted step, the interval covered by dense output.
+    pub fn last_step(&self) -> Option<(T, T)> {
+        self.dense.as_ref().map(|d| (d.t_old, d.h))
+    }
+}
+
+impl<T: Scalar> Integrator<T> for Dopri5 {
+    type Workspace<S: OdeState<T>> = Dopri5Workspace<T, S>;
+
+    fn name(&self) -> &'static str {
+        "dopri5"
+    }
+
+    fn order(&self) -> u32 {
+        5
+    }
+
+    fn workspace<S: OdeState<T>>(&self) -> Result<Dopri5Workspace<T, S>> {
+        self.validate()?;
+        self.rtol.check_len("dopri5 rtol", S::DIM)?;
+        self.atol.check_len("dopri5 atol", S::DIM)?;
+        Ok(Dopri5Workspace::new())
+    }
+
+    /// Invalidates the FSAL derivative, so the next step evaluates `f(t, y)` afresh (one
+    /// extra rhs evaluation). The step size and controller state are kept.
+    fn restart<S: OdeState<T>>(&self, workspace: &mut Dopri5Workspace<T, S>) {
+        workspace.k1_valid = false;
+    }
+
+    fn step<S, F>(
+        &self,
+        ws: &mut Dopri5Workspace<T, S>,
+        rhs: &mut F,
+        t: &mut T,
+        y: &mut S,
+        t_end: T,
+        stats: &mut StepStats,
+    ) -> Result<()>
+    where
+        S: OdeState<T>,
+        F: FnMut(T, &S) -> S,
+    {
+        let t0 = *t;
+        if !crate::greater(t_end, t0) {
+            return Err(Error::Config(format!(
+                "a step was requested towards t_end = {t_end}, which is not after t = {t0}"
+            )));
+        }
+        self.rtol.check_len("dopri5 rtol", S::DIM)?;
+        self.atol.check_len("dopri5 atol", S::DIM)?;
+        if !y.is_finite() {
+            return Err(Error::NonFinite {
+                what: "state".into(),
+                t: to_f64(t0),
+                detail: ", on entry to a dopri5 step".into(),
+            });
+        }
+
+        let safe: T = lit(self.safety);
+        let facc1: T = lit(1.0 / self.fac_min);
+        let facc2: T = lit(1.0 / self.fac_max);
+        let beta: T = lit(self.beta);
+        let expo1: T = lit(0.2 - self.beta * 0.75);
+        let uround: T = lit(self.uround);
+        let hmax: Option<T> = self.max_step.map(lit);
+        let limit = |h: T| hmax.map_or(h, |m| h.min(m));
+
+        if !ws.k1_valid {
+            ws.k1 = rhs(t0, y);
+            stats.rhs_evals += 1;
+            if !ws.k1.is_finite() {
+                return Err(Error::NonFinite {
+                    what: "derivative".into(),
+                    t: to_f64(t0),
+                    detail: ", evaluated at the start of a dopri5 step".into(),
+                });
+            }
+            ws.k1_valid = true;
+        }
+
+        let mut h = match ws.h {
+            Some(h) => h,
+            None => limit(match self.initial_step {
+                Some(h0) => lit(h0),
+                None => self.hinit(rhs, t0, y, &ws.k1, limit(t_end - t0), stats),
+            }),
+        };
+
+        loop {
+            if ws.attempts >= self.max_steps {
+                ws.h = Some(h);
+                return Err(Error::StepLimit {
+                    t: to_f64(t0),
+                    limit: self.max_steps,
+                });
+            }
+            if !crate::greater(h, T::zero()) || lit::<T>(0.1) * h <= t0.abs() * uround {
+                ws.h = Some(h);
+                return Err(Error::StepSizeUnderflow {
+                    t: to_f64(t0),
+                    step: to_f64(h),
+                });
+            }
+            let h_proposed = h;
+            let last = t0 + lit::<T>(1.01) * h >= t_end;
+            let t_new = if last {
+                h = t_end - t0;
+                t_end
+            } else {
+                t0 + h
+            };
+            ws.attempts += 1;
+
+            let stages = tableau::stages(rhs, t0, t_new, y, h, ws.k1);
+            let y_new = stages.y_new;
+            let k7 = rhs(t_new, &y_new);
+            stats.rhs_evals += 6;
+            let k: [S; STAGES] = [
+                stages.k[0],
+                stages.k[1],
+                stages.k[2],
+                stages.k[3],
+                stages.k[4],
+                stages.k[5],
+                k7,
+            ];
+
+            // Error estimate h·Σ eᵢkᵢ in Hairer's RMS norm.
+            let err_dir = combine(&E, &k);
+            let mut sum = T::zero();
+            for i in 0..S::DIM {
+                let sk = self.scale(i, y.component(i).abs().max(y_new.component(i).abs()));
+                sum += (h * err_dir.component(i) / sk).powi(2);
+            }
+            let err = if S::DIM == 0 {
+                T::zero()
+            } else {
+                (sum / lit::<T>(S::DIM as f64)).sqrt()
+            };
+            let finite = err.is_finite() && y_new.is_finite() && k7.is_finite();
+
+            if finite && err <= T::one() {
+                // Accepted.
+                let fac11 = err.powf(expo1);
+                let fac_raw = fac11 / ws.facold.powf(beta) / safe;
+                let fac = facc2.max(facc1.min(fac_raw));
+                let mut h_new = h / fac;
+                if last && fac_raw <= T::one() {
+                    // A step shortened to land on t_end says little about the step size
+                    // the solution allows (for a very short one its error estimate is
+                    // rounding noise), so unless it asks for a smaller step, continue
+                    // from the step proposed before the shortening.
+                    h_new = h_new.max(h_proposed);
+                }
+                h_new = limit(h_new);
+                if ws.last_rejected {
+                    h_new = h_new.min(h.max(h_proposed));
+                }
+                ws.facold = err.max(lit(1e-4));
+                ws.last_rejected = false;
+                ws.accepted += 1;
+                stats.steps_accepted += 1;
+
+                // Dense output (CONTD5 coefficients).
+                let y_diff = y_new.add_scaled(-T::one(), y);
+                let bspl = S::zero()
+                    .add_scaled(h, &ws.k1)
+                    .add_scaled(-T::one(), &y_diff);
+                let rcont4 = y_diff.add_scaled(-T::one(), &bspl).add_scaled(-h, &k7);
+                let rcont5 = S::zero().add_scaled(h, &combine(&D, &k));
+                ws.dense = Some(DenseStep {
+                    t_old: t0,
+                    h,
+                    rcont: [*y, y_diff, bspl, rcont4, rcont5],
+                });
+
+                ws.k1 = k7;
+                ws.h = Some(h_new);
+                *y = y_new;
+                *t = t_new;
+                return Ok(());
+            }
+
+            // Rejected.
+            let shrink = if finite {
+                facc1.min(err.powf(expo1) / safe)
+            } else {
+                facc1
+            };
+            h /= shrink;
+            ws.last_rejected = true;
+            if ws.accepted >= 1 {
+                ws.rejected += 1;
+                stats.steps_rejected += 1;
+            }
+        }
+    }
+
+    fn has_dense_output(&self) -> bool {
+        true
+    }
+
+    /// Hairer's `CONTD5`: the fourth-order continuous extension over the last accepted
+    /// step `[t_old, t_old + h]` (with a relative slack of 1e-12 at both ends).
+    fn interpolate<S: OdeState<T>>(&self, ws: &Dopri5Workspace<T, S>, t: T) -> Option<S> {
+        let d = ws.dense.as_ref()?;
+        let t_new = d.t_old + d.h;
+        let slack = lit::<T>(1e-12) * d.t_old.abs().max(t_new.abs()).max(d.h);
+        if !(t >= d.t_old - slack && t <= t_new + slack) {
+            return None;
+        }
+        let theta = (t - d.t_old) / d.h;
+        let theta1 = T::one() - theta;
+        let [r1, r2, r3, r4, r5] = &d.rcont;
+        let inner = r4.add_scaled(theta1, r5);
+        let inner = r3.add_scaled(theta, &inner);
+        let inner = r2.add_scaled(theta1, &inner);
+        Some(r1.add_scaled(theta, &inner))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Vector1, Vector2};
+
+    #[test]
+    fn defaults_are_hairers() {
+        let d = Dopri5::default();
+        assert_eq!(
+            (d.safety, d.fac_min, d.fac_max, d.beta),
+            (0.9, 0.2, 10.0, 0.04)
+        );
+        assert_eq!(d.max_steps, 100_000);
+        assert!(d.validate().is_ok());
+        assert_eq!(Dopri5::new(1e-6, 1e-9).unwrap(), d);
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let name_of = |e: Error| match e {
+            Error::InvalidParameter { name, .. } => name,
+            other => panic!("unexpected {other}"),
+        };
+        assert_eq!(
+            name_of(Dopri5::new(-1.0, 1e-9).unwrap_err()),
+            "integrator.rtol"
+        );
+        assert_eq!(
+            name_of(Dopri5::new(1e-6, vec![1e-9, f64::NAN]).unwrap_err()),
+            "integrator.atol[1]"
+        );
+        let d = Dopri5::default();
+        assert_eq!(
+            name_of(d.clone().with_max_step(0.0).unwrap_err()),
+            "integrator.max_step"
+        );
+        assert_eq!(
+            name_of(d.clone().with_initial_step(f64::NAN).unwrap_err()),
+            "integrator.initial_step"
+        );
+        assert_eq!(
+            name_of(d.clone().with_max_steps(0).unwrap_err()),
+            "integrator.max_steps"
+        );
+        let bad = Dopri5 {
+            beta: 0.5,
+            ..Dopri5::default()
+        };
+        assert_eq!(name_of(bad.validate().unwrap_err()), "integrator.beta");
+        let bad = Dopri5 {
+            fac_min: 2.0,
+            ..Dopri5::default()
+        };
+        assert!(Integrator::<f64>::workspace::<Vector1<f64>>(&bad).is_err());
+    }
+
+    #[test]
+    fn hinit_is_hairers_formula() {
+        // y' = -y, y0 = 1, rtol = atol = 1e-6: sk = 2e-6, ‖f0‖ = ‖y0‖ = 5e5 → h0 = 0.01;
+        // the Euler probe gives f1 - f0 = 0.01 → der2 = 0.01/2e-6/0.01 = 5e5;
+        // h1 = (0.01/5e5)^(1/5); h = min(100 h0, h1).
+        let d = Dopri5::new(1e-6, 1e-6).unwrap();
+        let mut stats = StepStats::default();
+        let y = Vector1::new(1.0);
+        let f0 = -y;
+        let h = d.hinit(
+            &mut |_t: f64, y: &Vector1<f64>| -y,
+            0.0,
+            &y,
+            &f0,
+            10.0,
+            &mut stats,
+        );
+        let expected = (0.01_f64 / 5e5).powf(0.2);
+        assert!((h - expected).abs() < 1e-12 * expected, "{h} vs {expected}");
+        assert_eq!(stats.rhs_evals, 1);
+        // Zero state: the fallback guess 1e-6 and h ≤ hmax.
+        let y = Vector2::zeros();
+        let h = d.hinit(
+            &mut |_t: f64, y: &Vector2<f64>| *y,
+            0.0,
+            &y,
+            &y,
+            1e-7,
+            &mut stats,
+        );
+        assert_eq!(h, 1e-7);
+    }
+
+    #[test]
+    fn interpolation_is_none_before_any_step_and_outside_the_step() {
+        let d = Dopri5::default();
+        let mut ws = Integrator::<f64>::workspace::<Vector1<f64>>(&d).unwrap();
+        assert!(d.interpolate(&ws, 0.0).is_none());
+        let (mut t, mut y) = (0.0, Vector1::new(1.0));
+        let mut stats = StepStats::default();
+        let mut rhs = |_t: f64, y: &Vector1<f64>| -y;
+        d.step(&mut ws, &mut rhs, &mut t, &mut y, 1.0, &mut stats)
+            .unwrap();
+        let (t_old, h) = ws.last_step().unwrap();
+        assert_eq!((t_old, t_old + h), (0.0, t));
+        assert_eq!(d.interpolate(&ws, 0.0), Some(Vector1::new(1.0)));
+        assert!((d.interpolate(&ws, t).unwrap()[0] - y[0]).abs() < 1e-15);
+        assert!(d.interpolate(&ws, -1e-3).is_none());
+        assert!(d.interpolate(&ws, t * 1.001).is_none());
+    }
+}

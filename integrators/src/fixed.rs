@@ -1,0 +1,304 @@
+//! Fixed-step methods: explicit Euler, classical RK4 and the fifth-order Dormand–Prince
+//! formula without error control.
+//!
+//! All three take steps of the configured size `h`. When the time left to `t_end` is,
+//! within a relative 10⁻⁶, a whole number n of steps, they take (t_end − t)/n, so an
+//! interval that is a multiple of h takes exactly n steps whatever the rounding of t;
+//! otherwise the last step before `t_end` is shortened. Either way the last step lands
+//! exactly on `t_end`.
+
+use ismh::error::require_positive;
+use ismh::{lit, to_f64, Error, Integrator, OdeState, Result, Scalar, StepStats};
+use serde::{Deserialize, Serialize};
+
+use crate::tableau;
+
+/// Name of the step-size parameter in error messages.
+const STEP_PARAM: &str = "integrator.step";
+
+/// Scratch memory of the fixed-step methods: they carry nothing between steps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FixedStepWorkspace;
+
+/// Explicit (forward) Euler, order 1: `y₁ = y₀ + h f(t₀, y₀)`. One right-hand-side
+/// evaluation per step.
+///
+/// ## Reference
+/// Hairer, Nørsett & Wanner, *Solving Ordinary Differential Equations I*, 2nd ed., 1993,
+/// §I.7 and §II.1.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Euler {
+    /// Step size `h` (finite and > 0).
+    pub step: f64,
+}
+
+/// The classical fourth-order Runge–Kutta method ("RK4"), order 4. Four right-hand-side
+/// evaluations per step.
+///
+/// ## Reference
+/// Hairer, Nørsett & Wanner, *Solving Ordinary Differential Equations I*, 2nd ed., 1993,
+/// §II.1, Table 1.2 (left).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rk4 {
+    /// Step size `h` (finite and > 0).
+    pub step: f64,
+}
+
+/// The fifth-order solution of the Dormand–Prince 5(4) pair taken with a fixed step and
+/// no error control, order 5. Six right-hand-side evaluations per step (the seventh,
+/// FSAL stage is only needed for the error estimate). Uses the same stage code and
+/// tableau as [`crate::Dopri5`].
+///
+/// ## Reference
+/// Dormand & Prince 1980; Hairer, Nørsett & Wanner, *Solving Ordinary Differential
+/// Equations I*, 2nd ed., 1993, §II.5, Table 5.2.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Dp5Fixed {
+    /// Step size `h` (finite and > 0).
+    pub step: f64,
+}
+
+/// The shared fixed-step driver: chooses `h`, lands on `t_end`, counts, checks finiteness.
+///
+/// `advance(rhs, t, t_new, y, h)` takes one step of size `h` from `(t, y)`; `t_new = t + h`
+/// is passed separately so the last step evaluates its `c = 1` stage exactly at `t_end`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn fixed_step<T, S, F, A>(
+    step: f64,
+    evals_per_step: u64,
+    advance: A,
+    rhs: &mut F,
+    t: &mut T,
+    y: &mut S,
+    t_end: T,
+    stats: &mut StepStats,
+) -> Result<()>
+where
+    T: Scalar,
+    S: OdeState<T>,
+    F: FnMut(T, &S) -> S,
+    A: FnOnce(&mut F, T, T, &S, T) -> S,
+{
+    require_positive(STEP_PARAM, step)?;
+    let t0 = *t;
+    if !crate::greater(t_end, t0) {
+        return Err(Error::Config(format!(
+            "a step was requested towards t_end = {t_end}, which is not after t = {t0}"
+        )));
+    }
+    let h: T = lit(step);
+    let remaining = t_end - t0;
+    let ratio = remaining / h;
+    let whole = ratio.round();
+    let nearly_whole = whole >= T::one() && (ratio - whole).abs() <= whole * lit::<T>(1e-6);
+    let steps_left = if nearly_whole { whole } else { ratio.ceil() };
+    let (h, t_new) = if steps_left <= T::one() || t0 + h >= t_end {
+        (remaining, t_end)
+    } else if nearly_whole {
+        let h = remaining / whole;
+        (h, t0 + h)
+    } else {
+        (h, t0 + h)
+    };
+    if t_new == t0 {
+        return Err(Error::StepSizeUnderflow {
+            t: to_f64(t0),
+            step: to_f64(h),
+        });
+    }
+    let y_new = advance(rhs, t0, t_new, y, h);
+    stats.rhs_evals += evals_per_step;
+    if !y_new.is_finite() {
+        return Err(Error::NonFinite {
+            what: "state".into(),
+            t: to_f64(t0),
+            detail: format!(", after one step of size h = {:e}", to_f64(h)),
+        });
+    }
+    *y = y_new;
+    *t = t_new;
+    stats.steps_accepted += 1;
+    Ok(())
+}
+
+fn euler_advance<T, S, F>(rhs: &mut F, t: T, _t_new: T, y: &S, h: T) -> S
+where
+    T: Scalar,
+    S: OdeState<T>,
+    F: FnMut(T, &S) -> S,
+{
+    y.add_scaled(h, &rhs(t, y))
+}
+
+fn rk4_advance<T, S, F>(rhs: &mut F, t: T, t_new: T, y: &S, h: T) -> S
+where
+    T: Scalar,
+    S: OdeState<T>,
+    F: FnMut(T, &S) -> S,
+{
+    let half = h * lit::<T>(0.5);
+    let t_mid = t + half;
+    let k1 = rhs(t, y);
+    let k2 = rhs(t_mid, &y.add_scaled(half, &k1));
+    let k3 = rhs(t_mid, &y.add_scaled(half, &k2));
+    let k4 = rhs(t_new, &y.add_scaled(h, &k3));
+    let two = lit::<T>(2.0);
+    let sum = k1
+        .add_scaled(two, &k2)
+        .add_scaled(two, &k3)
+        .add_scaled(T::one(), &k4);
+    y.add_scaled(h / lit::<T>(6.0), &sum)
+}
+
+fn dp5_advance<T, S, F>(rhs: &mut F, t: T, t_new: T, y: &S, h: T) -> S
+where
+    T: Scalar,
+    S: OdeState<T>,
+    F: FnMut(T, &S) -> S,
+{
+    let k1 = rhs(t, y);
+    tableau::stages(rhs, t, t_new, y, h, k1).y_new
+}
+
+macro_rules! fixed_step_method {
+    ($ty:ident, $name:literal, $order:literal, $evals:literal, $advance:ident) => {
+        impl $ty {
+            /// Creates the method with step size `step`.
+            ///
+            /// # Errors
+            /// [`Error::InvalidParameter`] naming `integrator.step` unless `step` is finite
+            /// and > 0.
+            pub fn new(step: f64) -> Result<Self> {
+                require_positive(STEP_PARAM, step)?;
+                Ok(Self { step })
+            }
+        }
+
+        impl<T: Scalar> Integrator<T> for $ty {
+            type Workspace<S: OdeState<T>> = FixedStepWorkspace;
+
+            fn name(&self) -> &'static str {
+                $name
+            }
+
+            fn order(&self) -> u32 {
+                $order
+            }
+
+            fn workspace<S: OdeState<T>>(&self) -> Result<FixedStepWorkspace> {
+                require_positive(STEP_PARAM, self.step)?;
+                Ok(FixedStepWorkspace)
+            }
+
+            fn restart<S: OdeState<T>>(&self, _workspace: &mut FixedStepWorkspace) {}
+
+            fn step<S, F>(
+                &self,
+                _workspace: &mut FixedStepWorkspace,
+                rhs: &mut F,
+                t: &mut T,
+                y: &mut S,
+                t_end: T,
+                stats: &mut StepStats,
+            ) -> Result<()>
+            where
+                S: OdeState<T>,
+                F: FnMut(T, &S) -> S,
+            {
+                fixed_step(
+                    self.step,
+                    $evals,
+                    $advance::<T, S, F>,
+                    rhs,
+                    t,
+                    y,
+                    t_end,
+                    stats,
+                )
+            }
+        }
+    };
+}
+
+fixed_step_method!(Euler, "euler", 1, 1, euler_advance);
+fixed_step_method!(Rk4, "rk4", 4, 4, rk4_advance);
+fixed_step_method!(Dp5Fixed, "dp5", 5, 6, dp5_advance);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector1;
+
+    #[test]
+    fn one_euler_step_is_y_plus_h_f() {
+        let euler = Euler::new(0.1).unwrap();
+        let mut ws = Integrator::<f64>::workspace::<Vector1<f64>>(&euler).unwrap();
+        let (mut t, mut y) = (0.0, Vector1::new(2.0));
+        let mut stats = StepStats::default();
+        let mut rhs = |_t: f64, y: &Vector1<f64>| -y;
+        euler
+            .step(&mut ws, &mut rhs, &mut t, &mut y, 1.0, &mut stats)
+            .unwrap();
+        assert_eq!(t, 0.1);
+        assert!((y[0] - 1.8).abs() < 1e-15);
+        assert_eq!(stats.rhs_evals, 1);
+        assert_eq!(stats.steps_accepted, 1);
+    }
+
+    #[test]
+    fn one_rk4_step_matches_the_taylor_polynomial_on_linear_problems() {
+        let rk4 = Rk4::new(0.2).unwrap();
+        let mut ws = Integrator::<f64>::workspace::<Vector1<f64>>(&rk4).unwrap();
+        let (mut t, mut y) = (0.0, Vector1::new(1.0));
+        let mut stats = StepStats::default();
+        let mut rhs = |_t: f64, y: &Vector1<f64>| -y;
+        rk4.step(&mut ws, &mut rhs, &mut t, &mut y, 1.0, &mut stats)
+            .unwrap();
+        let z: f64 = -0.2;
+        let taylor = 1.0 + z + z * z / 2.0 + z.powi(3) / 6.0 + z.powi(4) / 24.0;
+        assert!((y[0] - taylor).abs() < 4e-16, "{} vs {taylor}", y[0]);
+        assert_eq!(stats.rhs_evals, 4);
+    }
+
+    #[test]
+    fn the_last_step_lands_exactly_and_reversed_requests_are_errors() {
+        let dp5 = Dp5Fixed::new(0.3).unwrap();
+        let mut ws = Integrator::<f64>::workspace::<Vector1<f64>>(&dp5).unwrap();
+        let (mut t, mut y) = (0.0, Vector1::new(1.0));
+        let mut stats = StepStats::default();
+        let mut rhs = |_t: f64, y: &Vector1<f64>| -y;
+        while t < 1.0 {
+            dp5.step(&mut ws, &mut rhs, &mut t, &mut y, 1.0, &mut stats)
+                .unwrap();
+        }
+        assert_eq!(t, 1.0);
+        assert_eq!(stats.steps_accepted, 4);
+        assert_eq!(stats.rhs_evals, 24);
+        let err = dp5
+            .step(&mut ws, &mut rhs, &mut t, &mut y, 1.0, &mut stats)
+            .unwrap_err();
+        assert!(matches!(err, Error::Config(_)), "{err}");
+    }
+
+    #[test]
+    fn invalid_step_sizes_name_the_parameter() {
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            for err in [
+                Euler::new(bad).unwrap_err(),
+                Rk4::new(bad).unwrap_err(),
+                Dp5Fixed::new(bad).unwrap_err(),
+            ] {
+                assert!(
+                    matches!(&err, Error::InvalidParameter { name, .. } if name == STEP_PARAM),
+                    "{err}"
+                );
+            }
+        }
+        let deserialized_bad = Rk4 { step: -0.1 };
+        assert!(Integrator::<f64>::workspace::<Vector1<f64>>(&deserialized_bad).is_err());
+    }
+}
