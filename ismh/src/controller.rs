@@ -4,7 +4,7 @@
 //! quantities the theory talks about (tracking error, sliding variable s, the nominal
 //! part u0 and the switching part u1), so that every figure of merit of spec §9 can be
 //! computed without knowing the controller. Its internal state (for ISM, the integral of
-//! spec [9]) is an explicit [`OdeState`] that the simulator advances.
+//! spec \[9\]) is an explicit [`OdeState`] that the simulator advances.
 
 use nalgebra::SVector;
 
@@ -28,7 +28,7 @@ pub struct Exogenous<T: Scalar, const M: usize, const P: usize> {
 /// What a controller computes at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControlOutput<T: Scalar, const N: usize, const M: usize> {
-    /// The plant input (e.g. the motor torque τ of [31]) before actuator limits.
+    /// The plant input (e.g. the motor torque τ of \[31\]) before actuator limits.
     pub input: SVector<T, M>,
     /// The nominal (H∞) part u0.
     pub nominal: SVector<T, M>,
@@ -36,7 +36,7 @@ pub struct ControlOutput<T: Scalar, const N: usize, const M: usize> {
     pub switching: SVector<T, M>,
     /// The sliding variable s (or σ).
     pub sliding: SVector<T, M>,
-    /// The tracking error in the controller's coordinates (e.g. x1…x4 of [32]).
+    /// The tracking error in the controller's coordinates (e.g. x1…x4 of \[32\]).
     pub error: SVector<T, N>,
     /// The reference the primary output should follow (e.g. q_d).
     pub reference: T,
@@ -52,7 +52,7 @@ pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> 
     fn name(&self) -> &str;
 
     /// Prepares a run starting at (t0, x0) and returns the initial internal state.
-    /// For ISM this fixes x(t0) so that s(t0) = 0 (spec [9]).
+    /// For ISM this fixes x(t0) so that s(t0) = 0 (spec \[9\]).
     fn start(&mut self, t0: T, x0: &SVector<T, N>, exogenous: &Exogenous<T, M, P>) -> Self::State;
 
     /// The control at (t, x) and the rate of the internal state.

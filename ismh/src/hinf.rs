@@ -1,4 +1,4 @@
-//! Nonlinear H∞ state feedback from a storage function, spec §3, equations [16]–[21].
+//! Nonlinear H∞ state feedback from a storage function, spec §3, equations \[16\]–\[21\].
 //!
 //! For the reduced (sliding-mode) system ẋ = f + B u0 + g1 w_u with performance output
 //! z = h1(x,t) + k12 u0 (‖z‖² = ‖h1‖² + ‖u0‖²), a storage function V(x,t), γ > 0 and a
@@ -31,7 +31,7 @@ pub trait StorageFunction<T: Scalar, const N: usize> {
     }
 }
 
-/// V(x) = ½ xᵀ P x with P symmetric (e.g. [42] of the flexible-joint example).
+/// V(x) = ½ xᵀ P x with P symmetric (e.g. \[42\] of the flexible-joint example).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct QuadraticStorage<T: Scalar, const N: usize> {
     /// The symmetric matrix P.
@@ -106,7 +106,7 @@ impl<T: Scalar, const N: usize, const M: usize> HInfController<T, N, M> for Zero
     }
 }
 
-/// The nonlinear H∞ feedback u0 = α2 = −½ Bᵀ∇ₓVᵀ of spec [20]–[21] for a storage
+/// The nonlinear H∞ feedback u0 = α2 = −½ Bᵀ∇ₓVᵀ of spec \[20\]–\[21\] for a storage
 /// function V and attenuation level γ.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NonlinearHInf<T: Scalar, V> {
@@ -167,7 +167,7 @@ pub trait PerformanceOutput<T: Scalar, const N: usize> {
     fn penalty(&self, x: &SVector<T, N>, t: T) -> T;
 }
 
-/// h1 = ρ x and F = ε‖x‖², the choice of the flexible-joint example [39]–[41].
+/// h1 = ρ x and F = ε‖x‖², the choice of the flexible-joint example \[39\]–\[41\].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WeightedStateOutput<T> {
     /// Output weight ρ (the H∞ `output_weight`, not the Cao–Xu gain; erratum E7).
@@ -185,7 +185,7 @@ impl<T: Scalar, const N: usize> PerformanceOutput<T, N> for WeightedStateOutput<
     }
 }
 
-/// The terms of the HJI residual H(x, t) of spec [19], so a failing point can be read.
+/// The terms of the HJI residual H(x, t) of spec \[19\], so a failing point can be read.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HjiTerms<T> {
     /// ∂V/∂t.
@@ -204,7 +204,7 @@ pub struct HjiTerms<T> {
     pub residual: T,
 }
 
-/// Evaluates the HJI residual H(x, t) of spec [19] for the reduced system
+/// Evaluates the HJI residual H(x, t) of spec \[19\] for the reduced system
 /// ẋ = f + B u0 + g1 w_u, storage `hinf.storage`, level `hinf.gamma`, and performance
 /// data `performance`.
 pub fn hji_residual<T, S, V, Z, const N: usize, const M: usize, const P: usize>(

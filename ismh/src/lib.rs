@@ -14,10 +14,10 @@
 //!
 //! | spec | piece | here |
 //! |---|---|---|
-//! | §1 [6]–[7] | ẋ = f + B(u + w_m) + B⊥ w_u | [`AffineSystem`] |
-//! | §2 [9]–[15] | s = D[x − x(t0) − ∫(f + B u0)] | [`IntegralSlidingSurface`] |
-//! | §2 [10] (E1) | u1 = −Γ sgn((DB)ᵀ s) | [`SwitchingLaw`] |
-//! | §3 [16]–[21] | u0 = −½ Bᵀ∇V, HJI residual H | [`NonlinearHInf`], [`hji_residual`] |
+//! | §1 \[6\]–\[7\] | ẋ = f + B(u + w_m) + B⊥ w_u | [`AffineSystem`] |
+//! | §2 \[9\]–\[15\] | s = D[x − x(t0) − ∫(f + B u0)] | [`IntegralSlidingSurface`] |
+//! | §2 \[10\] (E1) | u1 = −Γ sgn((DB)ᵀ s) | [`SwitchingLaw`] |
+//! | §3 \[16\]–\[21\] | u0 = −½ Bᵀ∇V, HJI residual H | [`NonlinearHInf`], [`hji_residual`] |
 //! | §9 | figures of merit | [`Metrics`] |
 //!
 //! ## Example: the pieces on a scalar plant
@@ -54,6 +54,7 @@
 )]
 
 pub mod actuator;
+pub mod condition;
 pub mod controller;
 pub mod error;
 pub mod hinf;
@@ -68,6 +69,7 @@ pub mod switching;
 pub mod system;
 
 pub use actuator::Actuator;
+pub use condition::Condition;
 pub use controller::{ControlOutput, Controller, Exogenous};
 pub use error::{Error, Result};
 pub use hinf::{
@@ -78,7 +80,7 @@ pub use integrator::{integrate, Integrator, StepStats};
 pub use metrics::{ErrorMetrics, Metrics, MetricsAccumulator};
 pub use scalar::{lit, sgn, to_f64, Scalar};
 pub use signal::{Reference, ReferenceSignal, Signal, Sinusoid, VectorSignal, Waveform};
-pub use simulator::{ControllerMode, Run, Sample, SimulationOptions, Simulator};
+pub use simulator::{ControllerMode, Run, RunBuffers, Sample, SimulationOptions, Simulator};
 pub use state::{Augmented, OdeState};
 pub use surface::{
     infinity_norm, spectral_norm, GainBounds, IntegralSlidingSurface, SlidingSurface,

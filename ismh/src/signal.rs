@@ -269,7 +269,7 @@ pub trait Reference<T: Scalar> {
     fn jet(&self, t: T) -> [T; 5];
 }
 
-/// The built-in references: the paper's [64] is a sine, [65] a sum of sines.
+/// The built-in references: the paper's \[64\] is a sine, \[65\] a sum of sines.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound(
     deserialize = "T: Scalar + Deserialize<'de>",
@@ -302,7 +302,7 @@ pub enum ReferenceSignal<T> {
 }
 
 impl<T: Scalar> ReferenceSignal<T> {
-    /// The paper's reference [64]: q_d = sin 3t.
+    /// The paper's reference \[64\]: q_d = sin 3t.
     pub fn paper_single_sine() -> Self {
         ReferenceSignal::Sine {
             sinusoid: Sinusoid {
@@ -314,7 +314,7 @@ impl<T: Scalar> ReferenceSignal<T> {
         }
     }
 
-    /// The paper's reference [65]: q_d = π sin 2t + 1.5 sin 3t + 2 sin 5t.
+    /// The paper's reference \[65\]: q_d = π sin 2t + 1.5 sin 3t + 2 sin 5t.
     pub fn paper_sum_of_sines() -> Self {
         let term = |a: T, w: f64| Sinusoid {
             amplitude: a,

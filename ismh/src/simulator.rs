@@ -191,6 +191,17 @@ impl<T: Scalar, const N: usize, const M: usize, const P: usize> Run<T, N, M, P> 
     }
 }
 
+/// Memory of one run, allocated by [`Simulator::prepare`] before it starts.
+#[derive(Clone)]
+pub struct RunBuffers<T: Scalar, const N: usize, const M: usize, const P: usize> {
+    /// The recorded samples (capacity for the whole output grid).
+    pub trajectory: Vec<Sample<T, N, M, P>>,
+    /// The figures of merit so far.
+    pub metrics: MetricsAccumulator<T, N, M>,
+    /// Integration counts so far.
+    pub stats: StepStats,
+}
+
 /// The closed-loop simulator; configure with the builder methods, then [`Simulator::run`].
 ///
 /// ```
@@ -367,6 +378,24 @@ where
     /// # Errors
     /// Only set-up errors (invalid options, integrator configuration).
     pub fn run_keeping_partial(&mut self) -> Result<Run<T, N, M, P>> {
+        let mut buffers = self.prepare()?;
+        let outcome = self.execute(&mut buffers);
+        Ok(Run {
+            controller: self.controller.name().to_string(),
+            columns: self.columns(),
+            metrics: buffers.metrics.finish(buffers.stats),
+            trajectory: buffers.trajectory,
+            failure: outcome.err(),
+        })
+    }
+
+    /// Validates the options and allocates everything a run needs. Together with
+    /// [`Simulator::execute`] this is [`Simulator::run_keeping_partial`], split so that
+    /// the allocation-free part can be measured on its own.
+    ///
+    /// # Errors
+    /// Invalid options or a non-finite initial state.
+    pub fn prepare(&self) -> Result<RunBuffers<T, N, M, P>> {
         self.options.validate()?;
         if !self.initial_state.iter().all(|v| v.is_finite()) {
             return Err(Error::Config(format!(
@@ -375,40 +404,41 @@ where
             )));
         }
         let opts = &self.options;
-        let (t0, t_end, dt) = (opts.start, opts.end, opts.output_interval);
-        let span = to_f64(t_end - t0);
-        let n_outputs = (span / to_f64(dt) + 1e-9).floor() as usize + 2;
-        let mut trajectory = Vec::with_capacity(n_outputs);
-        let columns = self.columns();
-        let mut metrics =
-            MetricsAccumulator::<T, N, M>::new(t0, opts.actuator.limit, opts.output_weight);
-        let mut stats = StepStats::default();
+        let span = to_f64(opts.end - opts.start);
+        let n_outputs = (span / to_f64(opts.output_interval) + 1e-9).floor() as usize + 2;
+        Ok(RunBuffers {
+            trajectory: Vec::with_capacity(n_outputs),
+            metrics: MetricsAccumulator::new(opts.start, opts.actuator.limit, opts.output_weight),
+            stats: StepStats::default(),
+        })
+    }
+
+    /// Runs the simulation into buffers from [`Simulator::prepare`]. Allocates nothing
+    /// unless it fails (the error message is allocated).
+    ///
+    /// # Errors
+    /// The failure that stopped the run; the buffers hold everything up to it.
+    pub fn execute(&mut self, buffers: &mut RunBuffers<T, N, M, P>) -> Result<()> {
+        let opts = &self.options;
         let mut recorder = Recorder {
-            trajectory: &mut trajectory,
-            metrics: &mut metrics,
-            t0,
-            dt,
+            trajectory: &mut buffers.trajectory,
+            metrics: &mut buffers.metrics,
+            t0: opts.start,
+            dt: opts.output_interval,
             next_output: 0,
-            end: t_end,
+            end: opts.end,
             done: false,
         };
+        let t0 = opts.start;
         let exo0 = exogenous(&self.matched, &self.unmatched, t0);
         let state0 = self.controller.start(t0, &self.initial_state, &exo0);
-        let outcome = match opts.mode {
-            ControllerMode::Continuous => self.run_continuous(state0, &mut recorder, &mut stats),
+        let stats = &mut buffers.stats;
+        match self.options.mode {
+            ControllerMode::Continuous => self.run_continuous(state0, &mut recorder, stats),
             ControllerMode::Sampled { period } => {
-                self.run_sampled(state0, period, &mut recorder, &mut stats)
+                self.run_sampled(state0, period, &mut recorder, stats)
             }
-        };
-        let failure = outcome.err();
-        let metrics = metrics.finish(stats);
-        Ok(Run {
-            controller: self.controller.name().to_string(),
-            columns,
-            trajectory,
-            metrics,
-            failure,
-        })
+        }
     }
 
     fn run_continuous(
@@ -517,10 +547,14 @@ where
                 let w = exogenous(matched, unmatched, tau);
                 plant.dynamics(x, tau, &input, &w.matched, &w.unmatched)
             };
-            // Between samples only the plant moves; diagnostics use the held control.
+            // Between samples only the plant moves; diagnostics use the held control, and
+            // the controller state on the line of its Euler update (what the controller
+            // would read if it sampled at τ).
+            let sample_time = t;
             let observe = |tau: T, x: &SVector<T, N>| {
                 let w = exogenous(matched, unmatched, tau);
-                let (out, _) = controller.evaluate(tau, x, &held_state, &w);
+                let between = held_state.add_scaled(tau - sample_time, &rate);
+                let (out, _) = controller.evaluate(tau, x, &between, &w);
                 let held_out = ControlOutput {
                     input: held.input,
                     nominal: held.nominal,

@@ -1,4 +1,4 @@
-//! The integral sliding surface of spec §2, equations [9]–[15].
+//! The integral sliding surface of spec §2, equations \[9\]–\[15\].
 //!
 //! ```text
 //! s(t) = D [ x(t) − x(t0) − ∫_{t0}^{t} ( f(x,τ) + B(x,τ) u0(τ) ) dτ ],   s(t0) = 0
@@ -45,7 +45,7 @@ pub trait SlidingSurface<T: Scalar, const N: usize, const M: usize> {
         S: AffineSystem<T, N, M, P>;
 }
 
-/// The linear integral sliding surface of spec [9] with a constant D ∈ R^{M×N}.
+/// The linear integral sliding surface of spec \[9\] with a constant D ∈ R^{M×N}.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct IntegralSlidingSurface<T: Scalar, const N: usize, const M: usize> {
     /// The surface matrix D (DB must be nonsingular).
@@ -100,7 +100,7 @@ impl<T: Scalar, const N: usize, const M: usize> IntegralSlidingSurface<T, N, M> 
     }
 
     /// The projection of the unmatched channel onto the sliding manifold,
-    /// g1 = [I − B (DB)⁻¹ D] B⊥ (spec [14]–[15]).
+    /// g1 = [I − B (DB)⁻¹ D] B⊥ (spec \[14\]–\[15\]).
     ///
     /// # Errors
     /// [`Error::Singular`] when DB is singular.
@@ -175,7 +175,7 @@ impl<T: Scalar, const N: usize, const M: usize> IntegralSlidingSurface<T, N, M> 
 pub struct GainBounds<T> {
     /// W_m + ‖(DB)⁻¹ D B⊥‖∞ W_u: from V̇ ≤ −‖ξ‖₁(Γ − W_m − ‖(DB)⁻¹DB⊥‖∞ W_u).
     pub exact: T,
-    /// The paper's more conservative form [11]: W_m + (‖B⊥‖/‖B‖) W_u (spectral norms).
+    /// The paper's more conservative form \[11\]: W_m + (‖B⊥‖/‖B‖) W_u (spectral norms).
     pub paper: T,
 }
 

@@ -1,7 +1,7 @@
 //! Switching laws u1 = −Γ φ(ξ) of spec §2, acting on ξ = (DB)ᵀ s.
 //!
 //! The corrected law (erratum E1) is u1 = −Γ sgn((DB)ᵀ s), componentwise. The paper's
-//! printed law [10], u1 = −Γ sgn(s), is available only as
+//! printed law \[10\], u1 = −Γ sgn(s), is available only as
 //! [`SwitchingFunction::PaperLiteralSignOfS`], for reproducing the sign error: it
 //! diverges whenever DB < 0, as in the flexible-joint example.
 
@@ -16,7 +16,7 @@ use crate::{sgn, Error, Result, Scalar};
 pub enum SwitchingFunction<T> {
     /// φ(ξ) = sgn(ξ) componentwise: the corrected law of spec §2.
     Sign,
-    /// φ(ξ) = ξ/‖ξ‖ (0 at ξ = 0): the unit-vector law of Cao–Xu [61].
+    /// φ(ξ) = ξ/‖ξ‖ (0 at ξ = 0): the unit-vector law of Cao–Xu \[61\].
     UnitVector,
     /// Boundary layer φ(ξ) = sat(ξ/φ) componentwise, width `width` > 0.
     Saturation {
@@ -28,7 +28,7 @@ pub enum SwitchingFunction<T> {
         /// Width φ.
         width: T,
     },
-    /// The paper's printed law [10]: φ = sgn(s), ignoring the sign of DB. Wrong whenever
+    /// The paper's printed law \[10\]: φ = sgn(s), ignoring the sign of DB. Wrong whenever
     /// DB is not positive definite (erratum E1); offered only to reproduce that error.
     PaperLiteralSignOfS,
 }

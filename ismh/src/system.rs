@@ -1,4 +1,4 @@
-//! The system class of spec §1, equations [6]–[7]:
+//! The system class of spec §1, equations \[6\]–\[7\]:
 //!
 //! ```text
 //! ẋ = f(x,t) + B(x,t) u + B(x,t) w_m + B⊥(x,t) w_u
@@ -41,7 +41,7 @@ pub trait AffineSystem<T: Scalar, const N: usize, const M: usize, const P: usize
     /// The unmatched disturbance matrix B⊥(x, t) (N × P, Bᵀ B⊥ = 0).
     fn unmatched_matrix(&self, x: &SVector<T, N>, t: T) -> SMatrix<T, N, P>;
 
-    /// The right-hand side f + B(u + w_m) + B⊥ w_u of spec [6].
+    /// The right-hand side f + B(u + w_m) + B⊥ w_u of spec \[6\].
     #[inline]
     fn dynamics(
         &self,
