@@ -1,0 +1,171 @@
+//! The one-link flexible-joint robot (FJR), spec §4 equations \[28\]–\[29\]:
+//!
+//! ```text
+//! m q̈ + g sin q + k (q − θ) = w_u        (link, unmatched disturbance)
+//! J θ̈ − k (q − θ)          = τ + w_m     (rotor, matched disturbance)
+//! ```
+//!
+//! State X = (q, q̇, θ, θ̇), input τ. In affine form f = (q̇, (−g sin q − k(q−θ))/m, θ̇,
+//! k(q−θ)/J), B = (0, 0, 0, 1/J), B⊥ = (0, 1/m, 0, 0).
+
+use ismh::{lit, Actuator, AffineSystem, Result, Scalar};
+use nalgebra::{SMatrix, SVector, Vector4};
+use serde::{Deserialize, Serialize};
+
+/// Physical constants of the FJR. `m` and `g` act as inertia and gravity-torque
+/// coefficients, as in the paper.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FjrParameters<T> {
+    /// Link inertia coefficient m (paper: 1.0001).
+    pub m: T,
+    /// Joint stiffness k (paper: 100).
+    pub k: T,
+    /// Rotor inertia J (paper: 0.02).
+    #[serde(rename = "J")]
+    pub j: T,
+    /// Gravity-torque coefficient g (paper: 9.81).
+    pub g: T,
+}
+
+impl<T: Scalar> FjrParameters<T> {
+    /// The paper's values: m = 1.0001, k = 100, J = 0.02, g = 9.81.
+    pub fn paper() -> Self {
+        FjrParameters {
+            m: lit(1.0001),
+            k: lit(100.0),
+            j: lit(0.02),
+            g: lit(9.81),
+        }
+    }
+
+    /// Checks m, k, J finite and > 0, g finite and ≥ 0; `prefix` names the owner in
+    /// messages (e.g. `plant` gives `plant.J`).
+    ///
+    /// # Errors
+    /// [`ismh::Error::InvalidParameter`] naming the parameter and its range.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        use ismh::error::{require_non_negative, require_positive};
+        let f = ismh::to_f64::<T>;
+        require_positive(&format!("{prefix}.m"), f(self.m))?;
+        require_positive(&format!("{prefix}.k"), f(self.k))?;
+        require_positive(&format!("{prefix}.J"), f(self.j))?;
+        require_non_negative(&format!("{prefix}.g"), f(self.g))
+    }
+}
+
+impl<T: Scalar> Default for FjrParameters<T> {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+/// The flexible-joint robot plant of \[28\]–\[29\].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct FlexibleJointRobot<T> {
+    /// Physical constants.
+    pub params: FjrParameters<T>,
+}
+
+impl<T: Scalar> FlexibleJointRobot<T> {
+    /// A plant with validated parameters.
+    ///
+    /// # Errors
+    /// [`ismh::Error::InvalidParameter`] for a non-finite or non-positive constant.
+    pub fn new(params: FjrParameters<T>) -> Result<Self> {
+        params.validate("plant")?;
+        Ok(FlexibleJointRobot { params })
+    }
+
+    /// The plant with the paper's constants.
+    pub fn paper() -> Self {
+        FlexibleJointRobot {
+            params: FjrParameters::paper(),
+        }
+    }
+}
+
+/// The paper's actuator (spec §8): voltage v = τ/(k_m g_r) with k_m = 0.119 N·m/A and
+/// g_r = 100, so v = τ/11.9, and a 10 V limit, reported but not enforced.
+pub fn paper_actuator<T: Scalar>() -> Actuator<T> {
+    motor_actuator(lit(0.119), lit(100.0), Some(lit(10.0)), false)
+}
+
+/// An actuator with motor constant `k_m` (N·m/A) and gear ratio `g_r`:
+/// v = τ/(k_m g_r).
+pub fn motor_actuator<T: Scalar>(k_m: T, g_r: T, limit: Option<T>, saturate: bool) -> Actuator<T> {
+    Actuator {
+        command_per_input: T::one() / (k_m * g_r),
+        limit,
+        saturate,
+    }
+}
+
+impl<T: Scalar> AffineSystem<T, 4, 1, 1> for FlexibleJointRobot<T> {
+    #[inline]
+    fn drift(&self, x: &SVector<T, 4>, _t: T) -> SVector<T, 4> {
+        let FjrParameters { m, k, j, g } = self.params;
+        let (q, q_dot, theta, theta_dot) = (x[0], x[1], x[2], x[3]);
+        let spring = k * (q - theta);
+        Vector4::new(q_dot, (-g * q.sin() - spring) / m, theta_dot, spring / j)
+    }
+
+    #[inline]
+    fn input_matrix(&self, _x: &SVector<T, 4>, _t: T) -> SMatrix<T, 4, 1> {
+        Vector4::new(T::zero(), T::zero(), T::zero(), T::one() / self.params.j)
+    }
+
+    #[inline]
+    fn unmatched_matrix(&self, _x: &SVector<T, 4>, _t: T) -> SMatrix<T, 4, 1> {
+        Vector4::new(T::zero(), T::one() / self.params.m, T::zero(), T::zero())
+    }
+
+    fn state_name(&self, i: usize) -> String {
+        ["q", "q_dot", "theta", "theta_dot"]
+            .get(i)
+            .map_or_else(|| format!("x{}", i + 1), |s| s.to_string())
+    }
+
+    fn input_name(&self, _i: usize) -> String {
+        "tau".into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector1;
+
+    #[test]
+    fn equations_of_motion_match_28_29() {
+        let plant = FlexibleJointRobot::<f64>::paper();
+        let x = Vector4::new(0.3, -0.2, 0.1, 0.5);
+        let (tau, wm, wu) = (1.5, 0.25, -0.4);
+        let xd = plant.dynamics(
+            &x,
+            0.0,
+            &Vector1::new(tau),
+            &Vector1::new(wm),
+            &Vector1::new(wu),
+        );
+        let p = plant.params;
+        // m q̈ + g sin q + k(q − θ) = w_u ; J θ̈ − k(q − θ) = τ + w_m
+        assert!((p.m * xd[1] + p.g * x[0].sin() + p.k * (x[0] - x[2]) - wu).abs() < 1e-12);
+        assert!((p.j * xd[3] - p.k * (x[0] - x[2]) - tau - wm).abs() < 1e-12);
+        assert_eq!((xd[0], xd[2]), (x[1], x[3]));
+        assert_eq!(ismh::channel_coupling(&plant, &x, 0.0), 0.0);
+    }
+
+    #[test]
+    fn invalid_constants_are_named() {
+        let bad = FjrParameters {
+            j: -0.02,
+            ..FjrParameters::<f64>::paper()
+        };
+        let e = FlexibleJointRobot::new(bad).unwrap_err().to_string();
+        assert!(e.contains("plant.J") && e.contains("> 0"), "{e}");
+        let a = paper_actuator::<f64>();
+        assert!((a.command_per_input - 1.0 / 11.9).abs() < 1e-15);
+    }
+}
