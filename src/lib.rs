@@ -1,2 +1,20 @@
-//! Facade of the ismh workspace.
+//! # ismh-cli — experiments, files and the `ismh` command line
+//!
+//! The facade of the workspace: re-exports the core ([`ismh`]), the plants, controllers
+//! and integrators, and provides the paper's simulation study ([`paper`]), file output
+//! ([`output`]) and the shared command line of the paper examples ([`examples`]).
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
+pub mod error;
+pub mod examples;
+pub mod output;
+pub mod paper;
+
+pub use error::{CliError, Result};
 pub use ismh;
+pub use ismh_controllers as controllers;
+pub use ismh_integrators as integrators;
+pub use ismh_plants as plants;

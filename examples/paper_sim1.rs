@@ -1,0 +1,6 @@
+//! The paper's simulation 1 (both controllers, 10 s).
+//!
+//! `cargo run --release --example paper_sim1 -- --help` lists the options.
+fn main() -> std::process::ExitCode {
+    ismh_cli::examples::example_main(ismh_cli::examples::PaperExample::Sim1)
+}

@@ -1,0 +1,44 @@
+//! Errors of the command line and the experiment layer.
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+/// Result alias of this crate.
+pub type Result<T, E = CliError> = core::result::Result<T, E>;
+
+/// What can go wrong above the numeric core.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum CliError {
+    /// An error of the numeric core (parameters, simulation failure).
+    #[error(transparent)]
+    Core(#[from] ismh::Error),
+    /// A file or folder could not be read or written.
+    #[error("{action} `{}`: {source}", path.display())]
+    Io {
+        /// What was being done ("cannot create output folder", …).
+        action: &'static str,
+        /// The path involved.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The command line or a setting is wrong.
+    #[error("{0}")]
+    Usage(String),
+}
+
+impl CliError {
+    /// The process exit code: 2 for bad input, 1 for failures while running.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::Core(ismh::Error::InvalidParameter { .. })
+            | CliError::Core(ismh::Error::DimensionMismatch { .. })
+            | CliError::Core(ismh::Error::Config(_))
+            | CliError::Usage(_) => 2,
+            CliError::Io { action, .. } if action.starts_with("cannot create") => 2,
+            _ => 1,
+        }
+    }
+}
