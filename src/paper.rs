@@ -3,8 +3,8 @@
 //! mode as options.
 
 use ismh::{
-    Condition, Controller, ControllerMode, ReferenceSignal, Run, SimulationOptions, Simulator,
-    Waveform,
+    Condition, Controller, ControllerMode, Reference, Run, SimulationOptions, Simulator, Sine,
+    SineReference, Square, SumOfSines, VectorSignal,
 };
 use ismh_controllers::{CaoXuFjrParams, DerivativeModel, IsmhFjrParams};
 use ismh_integrators::{Dopri5, Euler, Rk4};
@@ -93,10 +93,10 @@ pub enum PaperSimulation {
 
 impl PaperSimulation {
     /// The link reference of this simulation.
-    pub fn reference(self) -> ReferenceSignal<f64> {
+    pub fn reference(self) -> Box<dyn Reference<f64> + Send + Sync> {
         match self {
-            PaperSimulation::One => ReferenceSignal::paper_single_sine(),
-            PaperSimulation::Two => ReferenceSignal::paper_sum_of_sines(),
+            PaperSimulation::One => Box::new(SineReference::paper()),
+            PaperSimulation::Two => Box::new(SumOfSines::paper()),
         }
     }
 
@@ -118,8 +118,8 @@ impl PaperSimulation {
 }
 
 /// The paper's matched disturbance: a square wave of amplitude 1 at 1 rad/s (spec §8).
-pub fn paper_matched() -> [Waveform<f64>; 1] {
-    [Waveform::Square {
+pub fn paper_matched() -> [Square<f64>; 1] {
+    [Square {
         amplitude: 1.0,
         frequency: 1.0,
         phase: 0.0,
@@ -127,8 +127,8 @@ pub fn paper_matched() -> [Waveform<f64>; 1] {
 }
 
 /// The paper's unmatched disturbance: w_u = sin t (spec §8).
-pub fn paper_unmatched() -> [Waveform<f64>; 1] {
-    [Waveform::Sine {
+pub fn paper_unmatched() -> [Sine<f64>; 1] {
+    [Sine {
         amplitude: 1.0,
         frequency: 1.0,
         phase: 0.0,
@@ -141,14 +141,16 @@ pub fn paper_unmatched() -> [Waveform<f64>; 1] {
 ///
 /// # Errors
 /// Invalid settings, or the failure that stopped the run.
-pub fn simulate_fjr<C>(
+pub fn simulate_fjr<C, Wm, Wu>(
     controller: C,
-    matched: [Waveform<f64>; 1],
-    unmatched: [Waveform<f64>; 1],
+    matched: Wm,
+    unmatched: Wu,
     settings: &RunSettings,
 ) -> Result<FjrRun>
 where
     C: Controller<f64, 4, 1, 1>,
+    Wm: VectorSignal<f64, 1>,
+    Wu: VectorSignal<f64, 1>,
 {
     let mut actuator = paper_actuator::<f64>();
     actuator.saturate = settings.saturate;
@@ -214,7 +216,7 @@ pub fn run_simulation(sim: PaperSimulation, settings: &RunSettings) -> Result<Ve
     let cao_xu_controller = cao_xu.build(sim.reference())?;
     Ok(vec![
         PaperRun {
-            run: simulate_fjr(ismh_controller, w_m.clone(), w_u.clone(), settings)?,
+            run: simulate_fjr(ismh_controller, w_m, w_u, settings)?,
             conditions: ismh_conditions,
         },
         PaperRun {

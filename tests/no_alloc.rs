@@ -5,7 +5,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use ismh::{Controller, ControllerMode, Integrator, Simulator, Waveform};
+use ismh::{Controller, ControllerMode, Integrator, Simulator};
 use ismh_cli::paper::{paper_matched, paper_unmatched, PaperSimulation};
 use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
@@ -47,8 +47,7 @@ where
     C: Controller<f64, 4, 1, 1>,
     I: Integrator<f64>,
 {
-    let w_m: [Waveform<f64>; 1] = paper_matched();
-    let w_u: [Waveform<f64>; 1] = paper_unmatched();
+    let (w_m, w_u) = (paper_matched(), paper_unmatched());
     let mut sim = Simulator::new(
         FlexibleJointRobot::paper(),
         controller,

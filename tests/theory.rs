@@ -4,13 +4,12 @@
 
 use ismh::{
     hji_residual, ControllerMode, HInfController, IntegralSlidingSurface, NonlinearHInf,
-    QuadraticStorage, StorageFunction, SwitchingFunction, Waveform, WeightedStateOutput,
+    QuadraticStorage, StorageFunction, SwitchingFunction, WeightedStateOutput,
 };
 use ismh_cli::paper::{
     paper_matched, paper_unmatched, simulate_fjr, IntegratorChoice, PaperSimulation, RunSettings,
 };
 use ismh_controllers::{CaoXuFjrParams, DerivativeModel, IsmhFjrParams};
-use ismh_plants::FjrParameters;
 use nalgebra::{Matrix4, RowVector4, SVector, Vector4};
 
 fn settings(horizon: f64, step: f64, output: f64) -> RunSettings {
@@ -336,6 +335,4 @@ fn sampled_controller_matches_continuous_tracking() {
         "rms x1: continuous {a}, sampled {b}"
     );
     assert!(samp.metrics.sup_abs_sliding < 2.0 * 1e-4 * (1.5 + 1.0 + 0.02) / 0.02);
-    let _ = FjrParameters::<f64>::paper();
-    let _ = Waveform::<f64>::Zero;
 }

@@ -12,14 +12,14 @@
 //! and nominal law only.
 //!
 //! ```
-//! use ismh::ReferenceSignal;
+//! use ismh::SineReference;
 //! use ismh_controllers::{CaoXuFjrParams, IsmhFjrParams};
 //!
 //! let ismh = IsmhFjrParams::<f64>::paper_sim1();
 //! // The paper's Γ = 0.05 violates its own condition [11] for W_m = 1 (erratum E2):
 //! let violated: Vec<_> = ismh.conditions(1.0, 1.0)?.into_iter().filter(|c| !c.holds()).collect();
 //! assert!(!violated.is_empty());
-//! let controller = ismh.build(ReferenceSignal::paper_single_sine())?;
+//! let controller = ismh.build(SineReference::paper())?;
 //! assert_eq!(controller.name, "ismh");
 //! let cao_xu = CaoXuFjrParams::<f64>::paper_sim1();
 //! assert!(cao_xu.conditions(1.0, 1.0)?.iter().all(|c| c.holds())); // ρ = 6 > 1

@@ -79,8 +79,13 @@ pub use hinf::{
 pub use integrator::{integrate, Integrator, StepStats};
 pub use metrics::{ErrorMetrics, Metrics, MetricsAccumulator};
 pub use scalar::{lit, sgn, to_f64, Scalar};
-pub use signal::{Reference, ReferenceSignal, Signal, Sinusoid, VectorSignal, Waveform};
-pub use simulator::{ControllerMode, Run, RunBuffers, Sample, SimulationOptions, Simulator};
+pub use signal::{
+    BoxedSignal, Constant, ConstantReference, Reference, Signal, SignalSum, Sine, SineReference,
+    Sinusoid, Square, Step, SumOfSines, VectorSignal, Zero,
+};
+pub use simulator::{
+    write_csv_row, ControllerMode, Run, RunBuffers, Sample, SimulationOptions, Simulator,
+};
 pub use state::{Augmented, OdeState};
 pub use surface::{
     infinity_norm, spectral_norm, GainBounds, IntegralSlidingSurface, SlidingSurface,

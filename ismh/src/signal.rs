@@ -14,6 +14,239 @@ pub trait Signal<T: Scalar> {
     fn derivative(&self, t: T) -> T;
     /// A bound on |w(t)| over all t (the W of spec §1).
     fn bound(&self) -> T;
+    /// Checks every parameter is usable; `what` names the signal in messages.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the field.
+    fn validate(&self, _what: &str) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// w = 0.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Zero {}
+
+impl<T: Scalar> Signal<T> for Zero {
+    #[inline]
+    fn value(&self, _t: T) -> T {
+        T::zero()
+    }
+    #[inline]
+    fn derivative(&self, _t: T) -> T {
+        T::zero()
+    }
+    fn bound(&self) -> T {
+        T::zero()
+    }
+}
+
+/// w = c.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    deserialize = "T: Scalar + Deserialize<'de>",
+    serialize = "T: Serialize"
+))]
+#[serde(deny_unknown_fields)]
+pub struct Constant<T> {
+    /// The value c.
+    pub value: T,
+}
+
+impl<T: Scalar> Signal<T> for Constant<T> {
+    #[inline]
+    fn value(&self, _t: T) -> T {
+        self.value
+    }
+    #[inline]
+    fn derivative(&self, _t: T) -> T {
+        T::zero()
+    }
+    fn bound(&self) -> T {
+        self.value.abs()
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        finite(&format!("{what}.value"), self.value)
+    }
+}
+
+/// w = a sin(ω t + φ) + offset (the paper's w_u = sin t).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    deserialize = "T: Scalar + Deserialize<'de>",
+    serialize = "T: Serialize"
+))]
+#[serde(deny_unknown_fields)]
+pub struct Sine<T> {
+    /// Amplitude a.
+    pub amplitude: T,
+    /// Angular frequency ω (rad/s).
+    pub frequency: T,
+    /// Phase φ (rad).
+    #[serde(default = "zero_f")]
+    pub phase: T,
+    /// Constant offset.
+    #[serde(default = "zero_f")]
+    pub offset: T,
+}
+
+impl<T: Scalar> Signal<T> for Sine<T> {
+    #[inline]
+    fn value(&self, t: T) -> T {
+        self.amplitude * (self.frequency * t + self.phase).sin() + self.offset
+    }
+    #[inline]
+    fn derivative(&self, t: T) -> T {
+        self.amplitude * self.frequency * (self.frequency * t + self.phase).cos()
+    }
+    fn bound(&self) -> T {
+        self.amplitude.abs() + self.offset.abs()
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        Sinusoid {
+            amplitude: self.amplitude,
+            frequency: self.frequency,
+            phase: self.phase,
+        }
+        .validate(what)?;
+        finite(&format!("{what}.offset"), self.offset)
+    }
+}
+
+/// Square wave with MATLAB's `square` phase: +a while (ω t + φ) mod 2π < π, −a after
+/// (spec §8: the paper's w_m has amplitude 1 at ω = 1 rad/s).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    deserialize = "T: Scalar + Deserialize<'de>",
+    serialize = "T: Serialize"
+))]
+#[serde(deny_unknown_fields)]
+pub struct Square<T> {
+    /// Amplitude a.
+    pub amplitude: T,
+    /// Angular frequency ω (rad/s); the period is 2π/ω.
+    pub frequency: T,
+    /// Phase φ (rad).
+    #[serde(default = "zero_f")]
+    pub phase: T,
+}
+
+impl<T: Scalar> Signal<T> for Square<T> {
+    #[inline]
+    fn value(&self, t: T) -> T {
+        let two_pi = T::two_pi();
+        let arg = self.frequency * t + self.phase;
+        let r = arg - (arg / two_pi).floor() * two_pi;
+        if r < T::pi() {
+            self.amplitude
+        } else {
+            -self.amplitude
+        }
+    }
+    #[inline]
+    fn derivative(&self, _t: T) -> T {
+        T::zero()
+    }
+    fn bound(&self) -> T {
+        self.amplitude.abs()
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        Sinusoid {
+            amplitude: self.amplitude,
+            frequency: self.frequency,
+            phase: self.phase,
+        }
+        .validate(what)
+    }
+}
+
+/// w = before for t < time, after for t ≥ time.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    deserialize = "T: Scalar + Deserialize<'de>",
+    serialize = "T: Serialize"
+))]
+#[serde(deny_unknown_fields)]
+pub struct Step<T> {
+    /// Switching time.
+    pub time: T,
+    /// Value before.
+    #[serde(default = "zero_f")]
+    pub before: T,
+    /// Value after.
+    pub after: T,
+}
+
+impl<T: Scalar> Signal<T> for Step<T> {
+    #[inline]
+    fn value(&self, t: T) -> T {
+        if t < self.time {
+            self.before
+        } else {
+            self.after
+        }
+    }
+    #[inline]
+    fn derivative(&self, _t: T) -> T {
+        T::zero()
+    }
+    fn bound(&self) -> T {
+        self.before.abs().max(self.after.abs())
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        finite(&format!("{what}.time"), self.time)?;
+        finite(&format!("{what}.before"), self.before)?;
+        finite(&format!("{what}.after"), self.after)
+    }
+}
+
+/// A boxed signal that can cross threads.
+pub type BoxedSignal<T> = Box<dyn Signal<T> + Send + Sync>;
+
+/// The sum of other signals.
+pub struct SignalSum<T> {
+    /// The terms.
+    pub terms: Vec<BoxedSignal<T>>,
+}
+
+impl<T: Scalar> Signal<T> for SignalSum<T> {
+    #[inline]
+    fn value(&self, t: T) -> T {
+        self.terms.iter().fold(T::zero(), |acc, w| acc + w.value(t))
+    }
+    #[inline]
+    fn derivative(&self, t: T) -> T {
+        self.terms
+            .iter()
+            .fold(T::zero(), |acc, w| acc + w.derivative(t))
+    }
+    fn bound(&self) -> T {
+        self.terms.iter().fold(T::zero(), |acc, w| acc + w.bound())
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        self.terms
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, w)| w.validate(&format!("{what}.terms[{i}]")))
+    }
+}
+
+impl<T: Scalar, S: Signal<T> + ?Sized> Signal<T> for Box<S> {
+    #[inline]
+    fn value(&self, t: T) -> T {
+        (**self).value(t)
+    }
+    #[inline]
+    fn derivative(&self, t: T) -> T {
+        (**self).derivative(t)
+    }
+    fn bound(&self) -> T {
+        (**self).bound()
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        (**self).validate(what)
+    }
 }
 
 /// A vector signal with K components, e.g. the matched disturbance w_m ∈ Rᴹ.
@@ -24,6 +257,11 @@ pub trait VectorSignal<T: Scalar, const K: usize> {
     fn derivative(&self, t: T) -> SVector<T, K>;
     /// ‖w‖∞ bound: the largest component bound.
     fn bound(&self) -> T;
+    /// Checks every component; `what` names the signal in messages.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the field.
+    fn validate(&self, what: &str) -> Result<()>;
 }
 
 impl<T: Scalar, W: Signal<T>, const K: usize> VectorSignal<T, K> for [W; K] {
@@ -37,6 +275,11 @@ impl<T: Scalar, W: Signal<T>, const K: usize> VectorSignal<T, K> for [W; K] {
     }
     fn bound(&self) -> T {
         self.iter().fold(T::zero(), |b, w| b.max(w.bound()))
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        self.iter()
+            .enumerate()
+            .try_for_each(|(i, w)| w.validate(&format!("{what}[{i}]")))
     }
 }
 
@@ -90,285 +333,152 @@ fn finite<T: Scalar>(name: &str, v: T) -> Result<()> {
     }
 }
 
-/// The built-in disturbance waveforms.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound(
-    deserialize = "T: Scalar + Deserialize<'de>",
-    serialize = "T: Serialize"
-))]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum Waveform<T> {
-    /// w = 0.
-    Zero,
-    /// w = c.
-    Constant {
-        /// The value c.
-        value: T,
-    },
-    /// w = a sin(ω t + φ) + offset.
-    Sine {
-        /// Amplitude a.
-        amplitude: T,
-        /// Angular frequency ω (rad/s).
-        frequency: T,
-        /// Phase φ (rad).
-        #[serde(default = "zero_f")]
-        phase: T,
-        /// Constant offset.
-        #[serde(default = "zero_f")]
-        offset: T,
-    },
-    /// Square wave with MATLAB's `square` phase: +a while (ω t + φ) mod 2π < π, −a after
-    /// (spec §8: the paper's w_m is amplitude 1 at ω = 1 rad/s).
-    Square {
-        /// Amplitude a.
-        amplitude: T,
-        /// Angular frequency ω (rad/s); the period is 2π/ω.
-        frequency: T,
-        /// Phase φ (rad).
-        #[serde(default = "zero_f")]
-        phase: T,
-    },
-    /// w = before for t < time, after for t ≥ time.
-    Step {
-        /// Switching time.
-        time: T,
-        /// Value before.
-        #[serde(default = "zero_f")]
-        before: T,
-        /// Value after.
-        after: T,
-    },
-    /// The sum of other waveforms.
-    Sum {
-        /// The terms.
-        terms: Vec<Waveform<T>>,
-    },
-}
-
-impl<T: Scalar> Waveform<T> {
-    /// Checks every number is finite; `what` names the signal in messages.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] naming the field.
-    pub fn validate(&self, what: &str) -> Result<()> {
-        match self {
-            Waveform::Zero => Ok(()),
-            Waveform::Constant { value } => finite(&format!("{what}.value"), *value),
-            Waveform::Sine {
-                amplitude,
-                frequency,
-                phase,
-                offset,
-            } => {
-                Sinusoid {
-                    amplitude: *amplitude,
-                    frequency: *frequency,
-                    phase: *phase,
-                }
-                .validate(what)?;
-                finite(&format!("{what}.offset"), *offset)
-            }
-            Waveform::Square {
-                amplitude,
-                frequency,
-                phase,
-            } => Sinusoid {
-                amplitude: *amplitude,
-                frequency: *frequency,
-                phase: *phase,
-            }
-            .validate(what),
-            Waveform::Step {
-                time,
-                before,
-                after,
-            } => {
-                finite(&format!("{what}.time"), *time)?;
-                finite(&format!("{what}.before"), *before)?;
-                finite(&format!("{what}.after"), *after)
-            }
-            Waveform::Sum { terms } => terms
-                .iter()
-                .enumerate()
-                .try_for_each(|(i, w)| w.validate(&format!("{what}.terms[{i}]"))),
-        }
-    }
-}
-
-impl<T: Scalar> Signal<T> for Waveform<T> {
-    fn value(&self, t: T) -> T {
-        match self {
-            Waveform::Zero => T::zero(),
-            Waveform::Constant { value } => *value,
-            Waveform::Sine {
-                amplitude,
-                frequency,
-                phase,
-                offset,
-            } => *amplitude * (*frequency * t + *phase).sin() + *offset,
-            Waveform::Square {
-                amplitude,
-                frequency,
-                phase,
-            } => {
-                let two_pi = T::two_pi();
-                let arg = *frequency * t + *phase;
-                let r = arg - (arg / two_pi).floor() * two_pi;
-                if r < T::pi() {
-                    *amplitude
-                } else {
-                    -*amplitude
-                }
-            }
-            Waveform::Step {
-                time,
-                before,
-                after,
-            } => {
-                if t < *time {
-                    *before
-                } else {
-                    *after
-                }
-            }
-            Waveform::Sum { terms } => terms.iter().fold(T::zero(), |acc, w| acc + w.value(t)),
-        }
-    }
-
-    fn derivative(&self, t: T) -> T {
-        match self {
-            Waveform::Sine {
-                amplitude,
-                frequency,
-                phase,
-                ..
-            } => *amplitude * *frequency * (*frequency * t + *phase).cos(),
-            Waveform::Sum { terms } => terms.iter().fold(T::zero(), |acc, w| acc + w.derivative(t)),
-            _ => T::zero(),
-        }
-    }
-
-    fn bound(&self) -> T {
-        match self {
-            Waveform::Zero => T::zero(),
-            Waveform::Constant { value } => value.abs(),
-            Waveform::Sine {
-                amplitude, offset, ..
-            } => amplitude.abs() + offset.abs(),
-            Waveform::Square { amplitude, .. } => amplitude.abs(),
-            Waveform::Step { before, after, .. } => before.abs().max(after.abs()),
-            Waveform::Sum { terms } => terms.iter().fold(T::zero(), |acc, w| acc + w.bound()),
-        }
-    }
-}
-
 /// A smooth reference r(t) with derivatives up to order 4.
 pub trait Reference<T: Scalar> {
     /// (r, ṙ, r̈, r⁽³⁾, r⁽⁴⁾) at t.
     fn jet(&self, t: T) -> [T; 5];
+    /// Checks every parameter is usable; `what` names the reference in messages.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the field.
+    fn validate(&self, _what: &str) -> Result<()> {
+        Ok(())
+    }
 }
 
-/// The built-in references: the paper's \[64\] is a sine, \[65\] a sum of sines.
+impl<T: Scalar, R: Reference<T> + ?Sized> Reference<T> for Box<R> {
+    #[inline]
+    fn jet(&self, t: T) -> [T; 5] {
+        (**self).jet(t)
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        (**self).validate(what)
+    }
+}
+
+/// r = value: a set point.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    deserialize = "T: Scalar + Deserialize<'de>",
+    serialize = "T: Serialize"
+))]
+#[serde(deny_unknown_fields)]
+pub struct ConstantReference<T> {
+    /// The set point.
+    pub value: T,
+}
+
+impl<T: Scalar> Reference<T> for ConstantReference<T> {
+    fn jet(&self, _t: T) -> [T; 5] {
+        [self.value, T::zero(), T::zero(), T::zero(), T::zero()]
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        finite(&format!("{what}.value"), self.value)
+    }
+}
+
+/// r = a sin(ω t + φ) + offset; the paper's \[64\] is [`SineReference::paper`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    deserialize = "T: Scalar + Deserialize<'de>",
+    serialize = "T: Serialize"
+))]
+#[serde(deny_unknown_fields)]
+pub struct SineReference<T> {
+    /// Amplitude a.
+    pub amplitude: T,
+    /// Angular frequency ω (rad/s).
+    pub frequency: T,
+    /// Phase φ (rad).
+    #[serde(default = "zero_f")]
+    pub phase: T,
+    /// Constant offset.
+    #[serde(default = "zero_f")]
+    pub offset: T,
+}
+
+impl<T: Scalar> SineReference<T> {
+    /// The paper's reference \[64\]: q_d = sin 3t.
+    pub fn paper() -> Self {
+        SineReference {
+            amplitude: T::one(),
+            frequency: lit(3.0),
+            phase: T::zero(),
+            offset: T::zero(),
+        }
+    }
+
+    fn sinusoid(&self) -> Sinusoid<T> {
+        Sinusoid {
+            amplitude: self.amplitude,
+            frequency: self.frequency,
+            phase: self.phase,
+        }
+    }
+}
+
+impl<T: Scalar> Reference<T> for SineReference<T> {
+    fn jet(&self, t: T) -> [T; 5] {
+        let s = self.sinusoid();
+        let mut jet = [T::zero(); 5];
+        for (k, slot) in jet.iter_mut().enumerate() {
+            *slot = s.derivative_of_order(t, k as u32);
+        }
+        jet[0] += self.offset;
+        jet
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        self.sinusoid().validate(what)?;
+        finite(&format!("{what}.offset"), self.offset)
+    }
+}
+
+/// r = Σ aᵢ sin(ωᵢ t + φᵢ) + offset; the paper's \[65\] is [`SumOfSines::paper`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound(
     deserialize = "T: Scalar + Deserialize<'de>",
     serialize = "T: Serialize"
 ))]
-#[serde(tag = "type", rename_all = "snake_case")]
-pub enum ReferenceSignal<T> {
-    /// r = value.
-    Constant {
-        /// The set point.
-        value: T,
-    },
-    /// r = a sin(ω t + φ) + offset.
-    Sine {
-        /// The sinusoid.
-        #[serde(flatten)]
-        sinusoid: Sinusoid<T>,
-        /// Constant offset.
-        #[serde(default = "zero_f")]
-        offset: T,
-    },
-    /// r = Σ aᵢ sin(ωᵢ t + φᵢ) + offset.
-    SumOfSines {
-        /// The terms.
-        terms: Vec<Sinusoid<T>>,
-        /// Constant offset.
-        #[serde(default = "zero_f")]
-        offset: T,
-    },
+#[serde(deny_unknown_fields)]
+pub struct SumOfSines<T> {
+    /// The terms.
+    pub terms: Vec<Sinusoid<T>>,
+    /// Constant offset.
+    #[serde(default = "zero_f")]
+    pub offset: T,
 }
 
-impl<T: Scalar> ReferenceSignal<T> {
-    /// The paper's reference \[64\]: q_d = sin 3t.
-    pub fn paper_single_sine() -> Self {
-        ReferenceSignal::Sine {
-            sinusoid: Sinusoid {
-                amplitude: T::one(),
-                frequency: lit(3.0),
-                phase: T::zero(),
-            },
-            offset: T::zero(),
-        }
-    }
-
+impl<T: Scalar> SumOfSines<T> {
     /// The paper's reference \[65\]: q_d = π sin 2t + 1.5 sin 3t + 2 sin 5t.
-    pub fn paper_sum_of_sines() -> Self {
+    pub fn paper() -> Self {
         let term = |a: T, w: f64| Sinusoid {
             amplitude: a,
             frequency: lit(w),
             phase: T::zero(),
         };
-        ReferenceSignal::SumOfSines {
+        SumOfSines {
             terms: vec![term(T::pi(), 2.0), term(lit(1.5), 3.0), term(lit(2.0), 5.0)],
             offset: T::zero(),
         }
     }
-
-    /// Checks every number is finite.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] naming the field.
-    pub fn validate(&self, what: &str) -> Result<()> {
-        match self {
-            ReferenceSignal::Constant { value } => finite(&format!("{what}.value"), *value),
-            ReferenceSignal::Sine { sinusoid, offset } => {
-                sinusoid.validate(what)?;
-                finite(&format!("{what}.offset"), *offset)
-            }
-            ReferenceSignal::SumOfSines { terms, offset } => {
-                for (i, s) in terms.iter().enumerate() {
-                    s.validate(&format!("{what}.terms[{i}]"))?;
-                }
-                finite(&format!("{what}.offset"), *offset)
-            }
-        }
-    }
 }
 
-impl<T: Scalar> Reference<T> for ReferenceSignal<T> {
+impl<T: Scalar> Reference<T> for SumOfSines<T> {
     fn jet(&self, t: T) -> [T; 5] {
         let mut jet = [T::zero(); 5];
-        let mut add = |s: &Sinusoid<T>| {
+        for s in &self.terms {
             for (k, slot) in jet.iter_mut().enumerate() {
                 *slot += s.derivative_of_order(t, k as u32);
             }
-        };
-        let offset = match self {
-            ReferenceSignal::Constant { value } => *value,
-            ReferenceSignal::Sine { sinusoid, offset } => {
-                add(sinusoid);
-                *offset
-            }
-            ReferenceSignal::SumOfSines { terms, offset } => {
-                terms.iter().for_each(&mut add);
-                *offset
-            }
-        };
-        jet[0] += offset;
+        }
+        jet[0] += self.offset;
         jet
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        for (i, s) in self.terms.iter().enumerate() {
+            s.validate(&format!("{what}.terms[{i}]"))?;
+        }
+        finite(&format!("{what}.offset"), self.offset)
     }
 }
 
@@ -378,7 +488,7 @@ mod tests {
 
     #[test]
     fn square_wave_follows_matlab_phase() {
-        let w = Waveform::Square {
+        let w = Square {
             amplitude: 1.0,
             frequency: 1.0,
             phase: 0.0,
@@ -393,48 +503,55 @@ mod tests {
 
     #[test]
     fn reference_derivatives_match_finite_differences() {
-        let r = ReferenceSignal::<f64>::paper_sum_of_sines();
+        let sum = SumOfSines::<f64>::paper();
+        let sine = SineReference::<f64>::paper();
+        let refs: [&dyn Reference<f64>; 2] = [&sum, &sine];
         let h = 1e-4;
-        for &t in &[0.0, 0.37, 2.0] {
-            let j = r.jet(t);
-            let (jp, jm) = (r.jet(t + h), r.jet(t - h));
-            for k in 0..4 {
-                let fd = (jp[k] - jm[k]) / (2.0 * h);
-                assert!(
-                    (fd - j[k + 1]).abs() < 1e-5 * (1.0 + j[k + 1].abs()),
-                    "k={k} t={t}"
-                );
+        for r in refs {
+            for &t in &[0.0, 0.37, 2.0] {
+                let j = r.jet(t);
+                let (jp, jm) = (r.jet(t + h), r.jet(t - h));
+                for k in 0..4 {
+                    let fd = (jp[k] - jm[k]) / (2.0 * h);
+                    assert!(
+                        (fd - j[k + 1]).abs() < 1e-5 * (1.0 + j[k + 1].abs()),
+                        "k={k} t={t}"
+                    );
+                }
             }
         }
-        let q0 = r.jet(0.0);
-        // q̇_d(0) = 2π + 4.5 + 10 by hand.
-        assert!((q0[1] - (2.0 * std::f64::consts::PI + 4.5 + 10.0)).abs() < 1e-12);
+        // q̇_d(0) = 2π + 4.5 + 10 by hand; sin 3t has q⁽⁴⁾_d(t) = 81 sin 3t.
+        assert!((sum.jet(0.0)[1] - (2.0 * std::f64::consts::PI + 4.5 + 10.0)).abs() < 1e-12);
+        assert!((sine.jet(0.2)[4] - 81.0 * 0.6_f64.sin()).abs() < 1e-12);
+        assert_eq!(
+            ConstantReference { value: 0.5 }.jet(3.0),
+            [0.5, 0.0, 0.0, 0.0, 0.0]
+        );
     }
 
     #[test]
     fn sine_disturbance_derivative_and_sum_bound() {
-        let w = Waveform::<f64>::Sum {
+        let w = SignalSum::<f64> {
             terms: vec![
-                Waveform::Sine {
+                Box::new(Sine {
                     amplitude: 2.0,
                     frequency: 3.0,
                     phase: 0.0,
                     offset: 0.0,
-                },
-                Waveform::Step {
+                }),
+                Box::new(Step {
                     time: 1.0,
                     before: 0.0,
                     after: -0.5,
-                },
+                }),
             ],
         };
         assert!((w.derivative(0.0) - 6.0).abs() < 1e-15);
         assert_eq!(w.bound(), 2.5);
         assert_eq!(w.value(1.0), 2.0 * 3.0_f64.sin() - 0.5);
-        assert!(Waveform::Constant { value: f64::NAN }
-            .validate("w_m")
-            .is_err());
-        let v: [Waveform<f64>; 2] = [Waveform::Zero, w];
+        assert!(Constant { value: f64::NAN }.validate("w_m").is_err());
+        let v: [BoxedSignal<f64>; 2] = [Box::new(Zero {}), Box::new(w)];
         assert_eq!(VectorSignal::<f64, 2>::bound(&v), 2.5);
+        assert!(VectorSignal::<f64, 2>::validate(&v, "w_m").is_ok());
     }
 }

@@ -123,6 +123,42 @@ pub struct Sample<T: Scalar, const N: usize, const M: usize, const P: usize> {
     pub unmatched: SVector<T, P>,
 }
 
+impl<T: Scalar, const N: usize, const M: usize, const P: usize> Sample<T, N, M, P> {
+    /// Appends the sample's values in the order of [`Run::columns`].
+    pub fn push_values(&self, row: &mut Vec<f64>) {
+        row.push(to_f64(self.t));
+        row.extend(self.state.iter().map(|v| to_f64(*v)));
+        row.push(to_f64(self.reference));
+        row.extend(self.error.iter().map(|v| to_f64(*v)));
+        for v in [
+            &self.sliding,
+            &self.nominal,
+            &self.switching,
+            &self.input,
+            &self.command,
+            &self.matched,
+        ] {
+            row.extend(v.iter().map(|v| to_f64(*v)));
+        }
+        row.extend(self.unmatched.iter().map(|v| to_f64(*v)));
+    }
+}
+
+/// Writes one CSV row of numbers (shortest round-trip form, exponent for the very small
+/// and very large).
+///
+/// # Errors
+/// Any I/O error of the writer.
+pub fn write_csv_row<W: Write>(w: &mut W, row: &[f64]) -> std::io::Result<()> {
+    for (i, v) in row.iter().enumerate() {
+        if i > 0 {
+            w.write_all(b",")?;
+        }
+        write!(w, "{}", fmt_value(*v))?;
+    }
+    w.write_all(b"\n")
+}
+
 /// The outcome of a run: the trajectory on the output grid and the figures of merit.
 #[derive(Clone, Debug)]
 pub struct Run<T: Scalar, const N: usize, const M: usize, const P: usize> {
@@ -158,23 +194,8 @@ impl<T: Scalar, const N: usize, const M: usize, const P: usize> Run<T, N, M, P> 
         let mut row: Vec<f64> = Vec::with_capacity(self.columns.len());
         for s in &self.trajectory {
             row.clear();
-            row.push(to_f64(s.t));
-            row.extend(s.state.iter().map(|v| to_f64(*v)));
-            row.push(to_f64(s.reference));
-            row.extend(s.error.iter().map(|v| to_f64(*v)));
-            for v in [
-                &s.sliding,
-                &s.nominal,
-                &s.switching,
-                &s.input,
-                &s.command,
-                &s.matched,
-            ] {
-                row.extend(v.iter().map(|v| to_f64(*v)));
-            }
-            row.extend(s.unmatched.iter().map(|v| to_f64(*v)));
-            let line: Vec<String> = row.iter().map(|v| fmt_value(*v)).collect();
-            writeln!(w, "{}", line.join(","))?;
+            s.push_values(&mut row);
+            write_csv_row(&mut w, &row)?;
         }
         Ok(())
     }
@@ -242,8 +263,7 @@ pub struct RunBuffers<T: Scalar, const N: usize, const M: usize, const P: usize>
 ///         stats.rhs_evals += 1; stats.steps_accepted += 1; Ok(())
 ///     }
 /// }
-/// let zero = [Waveform::Zero];
-/// let run = Simulator::new(Plant, Pd, Euler(1e-3), zero.clone(), zero)
+/// let run = Simulator::new(Plant, Pd, Euler(1e-3), [Zero {}], [Zero {}])
 ///     .initial_state(Vector2::new(1.0, 0.0))
 ///     .horizon(0.0, 10.0)
 ///     .run()
@@ -269,6 +289,7 @@ where
     pub initial_state: SVector<T, N>,
     /// Run settings.
     pub options: SimulationOptions<T>,
+    progress: Option<Box<dyn FnMut(f64) + Send>>,
     _dims: PhantomData<([T; M], [T; P])>,
 }
 
@@ -293,8 +314,16 @@ where
             unmatched,
             initial_state: SVector::zeros(),
             options: SimulationOptions::default(),
+            progress: None,
             _dims: PhantomData,
         }
+    }
+
+    /// Calls `report` with the simulated time after every recorded output sample (for a
+    /// progress bar); one dynamic call per output sample, none per step.
+    pub fn on_progress(mut self, report: impl FnMut(f64) + Send + 'static) -> Self {
+        self.progress = Some(Box::new(report));
+        self
     }
 
     /// Sets the initial plant state.
@@ -419,8 +448,20 @@ where
     /// # Errors
     /// The failure that stopped the run; the buffers hold everything up to it.
     pub fn execute(&mut self, buffers: &mut RunBuffers<T, N, M, P>) -> Result<()> {
+        let mut progress = self.progress.take();
+        let outcome = self.execute_inner(buffers, progress.as_deref_mut());
+        self.progress = progress;
+        outcome
+    }
+
+    fn execute_inner(
+        &mut self,
+        buffers: &mut RunBuffers<T, N, M, P>,
+        progress: Option<&mut (dyn FnMut(f64) + Send + 'static)>,
+    ) -> Result<()> {
         let opts = &self.options;
         let mut recorder = Recorder {
+            progress,
             trajectory: &mut buffers.trajectory,
             metrics: &mut buffers.metrics,
             t0: opts.start,
@@ -658,6 +699,7 @@ fn checked<T: Scalar, const N: usize, const M: usize, const P: usize>(
 
 /// Writes samples on the output grid and feeds the metrics at every step.
 struct Recorder<'a, T: Scalar, const N: usize, const M: usize, const P: usize> {
+    progress: Option<&'a mut (dyn FnMut(f64) + Send + 'static)>,
     trajectory: &'a mut Vec<Sample<T, N, M, P>>,
     metrics: &'a mut MetricsAccumulator<T, N, M>,
     t0: T,
@@ -690,6 +732,9 @@ impl<T: Scalar, const N: usize, const M: usize, const P: usize> Recorder<'_, T, 
         // The capacity was sized for the whole grid; never grow inside the loop.
         if self.trajectory.len() < self.trajectory.capacity() {
             self.trajectory.push(*s);
+        }
+        if let Some(report) = self.progress.as_deref_mut() {
+            report(to_f64(s.t));
         }
         if s.t >= self.end {
             self.done = true;

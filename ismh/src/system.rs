@@ -84,3 +84,41 @@ where
     }
     (b.transpose() * bp).amax() / scale
 }
+
+/// A boxed system is a system: lets plants chosen at run time (scenario files) drive the
+/// same statically typed simulator.
+impl<T, S, const N: usize, const M: usize, const P: usize> AffineSystem<T, N, M, P> for Box<S>
+where
+    T: Scalar,
+    S: AffineSystem<T, N, M, P> + ?Sized,
+{
+    #[inline]
+    fn drift(&self, x: &SVector<T, N>, t: T) -> SVector<T, N> {
+        (**self).drift(x, t)
+    }
+    #[inline]
+    fn input_matrix(&self, x: &SVector<T, N>, t: T) -> SMatrix<T, N, M> {
+        (**self).input_matrix(x, t)
+    }
+    #[inline]
+    fn unmatched_matrix(&self, x: &SVector<T, N>, t: T) -> SMatrix<T, N, P> {
+        (**self).unmatched_matrix(x, t)
+    }
+    #[inline]
+    fn dynamics(
+        &self,
+        x: &SVector<T, N>,
+        t: T,
+        u: &SVector<T, M>,
+        w_m: &SVector<T, M>,
+        w_u: &SVector<T, P>,
+    ) -> SVector<T, N> {
+        (**self).dynamics(x, t, u, w_m, w_u)
+    }
+    fn state_name(&self, i: usize) -> String {
+        (**self).state_name(i)
+    }
+    fn input_name(&self, i: usize) -> String {
+        (**self).input_name(i)
+    }
+}
