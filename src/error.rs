@@ -24,6 +24,30 @@ pub enum CliError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// A scenario file is not valid TOML or JSON, or does not fit the schema.
+    #[error("{}: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What the parser said, with line and column.
+        message: String,
+    },
+    /// A scenario parses but a value in it is unusable.
+    #[error("{}: {source}", path.display())]
+    Scenario {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, naming the parameter.
+        source: ismh::Error,
+    },
+    /// A run stopped before its end time.
+    #[error("{}: run failed: {source}", path.display())]
+    RunFailed {
+        /// The scenario file.
+        path: PathBuf,
+        /// Why it stopped.
+        source: ismh::Error,
+    },
     /// The command line or a setting is wrong.
     #[error("{0}")]
     Usage(String),
@@ -36,7 +60,9 @@ impl CliError {
             CliError::Core(ismh::Error::InvalidParameter { .. })
             | CliError::Core(ismh::Error::DimensionMismatch { .. })
             | CliError::Core(ismh::Error::Config(_))
-            | CliError::Usage(_) => 2,
+            | CliError::Usage(_)
+            | CliError::Parse { .. }
+            | CliError::Scenario { .. } => 2,
             CliError::Io { action, .. } if action.starts_with("cannot create") => 2,
             _ => 1,
         }

@@ -8,10 +8,18 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+pub mod builtin;
+pub mod cli;
+pub mod dynrun;
 pub mod error;
 pub mod examples;
+pub mod figures;
 pub mod output;
 pub mod paper;
+pub mod plot;
+pub mod registry;
+pub mod report;
+pub mod scenario;
 
 pub use error::{CliError, Result};
 pub use ismh;

@@ -1,2 +1,4 @@
-//! The `ismh` command line.
-fn main() {}
+//! The `ismh` command line: `ismh --help`.
+fn main() -> std::process::ExitCode {
+    ismh_cli::cli::main()
+}

@@ -128,18 +128,26 @@ fn fmt_number(v: &Value) -> String {
 
 /// A markdown table: one row per figure of merit, one column per run.
 pub fn metrics_table(runs: &[(String, &Metrics)]) -> String {
-    let maps: Vec<Map<String, Value>> = runs.iter().map(|(_, m)| fjr_metrics(m)).collect();
+    let maps: Vec<(String, Map<String, Value>)> = runs
+        .iter()
+        .map(|(name, m)| (name.clone(), fjr_metrics(m)))
+        .collect();
+    metrics_table_maps(&maps)
+}
+
+/// A markdown table of named figure maps (one column each); rows follow the first map.
+pub fn metrics_table_maps(columns: &[(String, Map<String, Value>)]) -> String {
     let mut out = String::from("| figure |");
-    for (name, _) in runs {
+    for (name, _) in columns {
         out.push_str(&format!(" {name} |"));
     }
     out.push_str("\n|---|");
-    out.push_str(&"---:|".repeat(runs.len()));
+    out.push_str(&"---:|".repeat(columns.len()));
     out.push('\n');
-    if let Some(first) = maps.first() {
+    if let Some((_, first)) = columns.first() {
         for key in first.keys() {
             out.push_str(&format!("| {key} |"));
-            for m in &maps {
+            for (_, m) in columns {
                 out.push_str(&format!(" {} |", m.get(key).map_or("—".into(), fmt_number)));
             }
             out.push('\n');

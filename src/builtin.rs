@@ -1,0 +1,341 @@
+//! The built-in plugins: every plant, controller, integrator, reference, disturbance and
+//! switching law of the workspace under its stable scenario-file name.
+
+use std::any::Any;
+
+use ismh::{
+    BoxedSignal, Condition, Constant, ConstantReference, Error, Reference, Result, SignalSum, Sine,
+    SineReference, Square, Step, SumOfSines, SwitchingFunction, Zero,
+};
+use ismh_controllers::{CaoXuFjrParams, IsmhFjrParams};
+use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
+use ismh_plants::FlexibleJointRobot;
+use serde::{Deserialize, Serialize};
+
+use crate::dynrun::{simulate_static, DynRun};
+use crate::register_plugin;
+use crate::registry::{
+    boxed_plant, BuiltinIntegrator, ControllerPlugin, Dims, DisturbanceBounds, IntegratorPlugin,
+    PlantPlugin, PluginEntry, PluginKind, ReferencePlugin, RunSetup, SignalPlugin,
+};
+
+const FJR_DIMS: Dims = Dims {
+    states: 4,
+    inputs: 1,
+    unmatched: 1,
+};
+
+// ---------------------------------------------------------------- plants
+
+#[typetag::serde(name = "flexible_joint")]
+impl PlantPlugin for FlexibleJointRobot<f64> {
+    fn dims(&self) -> Dims {
+        FJR_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        self.params.validate("plant")
+    }
+    fn build(&self) -> Result<Box<dyn Any + Send>> {
+        Ok(boxed_plant(FlexibleJointRobot::new(self.params)?))
+    }
+}
+register_plugin!(
+    Plant,
+    "flexible_joint",
+    "one-link flexible-joint robot [28]-[29]: states (q, q_dot, theta, theta_dot), input tau",
+    FlexibleJointRobot::<f64>::paper()
+);
+
+// ---------------------------------------------------------------- controllers
+
+/// Units of the FJR errors (x1, x3 in rad; x2, x4 in rad/s) and of s (rad/s, like x4).
+fn fjr_units() -> (Vec<String>, String) {
+    let u = |s: &str| s.to_string();
+    (vec![u("rad"), u("rad/s"), u("rad"), u("rad/s")], u("rad/s"))
+}
+
+fn reference_for(
+    setup: &RunSetup<'_>,
+    controller: &str,
+) -> Result<Box<dyn Reference<f64> + Send + Sync>> {
+    match setup.reference {
+        Some(r) => r.build(),
+        None => Err(Error::Config(format!(
+            "controller `{controller}` tracks a link reference: add a [reference] table \
+             (e.g. type = \"sine\", amplitude = 1.0, frequency = 3.0)"
+        ))),
+    }
+}
+
+#[typetag::serde(name = "ismh_fjr")]
+impl ControllerPlugin for IsmhFjrParams<f64> {
+    fn dims(&self) -> Dims {
+        FJR_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        IsmhFjrParams::validate(self)
+    }
+    fn needs_reference(&self) -> bool {
+        true
+    }
+    fn units(&self) -> (Vec<String>, String) {
+        fjr_units()
+    }
+    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+        IsmhFjrParams::conditions(self, bounds.matched, bounds.unmatched)
+    }
+    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+        let controller = self.build(reference_for(&setup, "ismh_fjr")?)?;
+        simulate_static(plant, controller, setup)
+    }
+}
+register_plugin!(
+    Controller,
+    "ismh_fjr",
+    "iSMH tracking controller for the FJR: ISM (corrected [10]) + nonlinear H-infinity [50]",
+    IsmhFjrParams::<f64>::paper_sim1()
+);
+
+#[typetag::serde(name = "cao_xu_fjr")]
+impl ControllerPlugin for CaoXuFjrParams<f64> {
+    fn dims(&self) -> Dims {
+        FJR_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        CaoXuFjrParams::validate(self)
+    }
+    fn needs_reference(&self) -> bool {
+        true
+    }
+    fn units(&self) -> (Vec<String>, String) {
+        fjr_units()
+    }
+    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+        CaoXuFjrParams::conditions(self, bounds.matched, bounds.unmatched)
+    }
+    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+        let controller = self.build(reference_for(&setup, "cao_xu_fjr")?)?;
+        simulate_static(plant, controller, setup)
+    }
+}
+register_plugin!(
+    Controller,
+    "cao_xu_fjr",
+    "Cao-Xu comparison controller for the FJR [53], [56], [61]-[62]",
+    CaoXuFjrParams::<f64>::paper_sim1()
+);
+
+// ---------------------------------------------------------------- integrators
+
+macro_rules! integrator_plugin {
+    ($ty:ty, $name:literal, $variant:ident, $summary:literal, $example:expr) => {
+        #[typetag::serde(name = $name)]
+        impl IntegratorPlugin for $ty {
+            fn validate(&self) -> Result<()> {
+                ismh::Integrator::<f64>::workspace::<nalgebra::SVector<f64, 1>>(self).map(|_| ())
+            }
+            fn builtin(&self) -> BuiltinIntegrator<'_> {
+                BuiltinIntegrator::$variant(self)
+            }
+        }
+        register_plugin!(Integrator, $name, $summary, $example);
+    };
+}
+
+integrator_plugin!(
+    Euler,
+    "euler",
+    Euler,
+    "explicit Euler, fixed step `step`",
+    Euler { step: 1e-5 }
+);
+integrator_plugin!(
+    Rk4,
+    "rk4",
+    Rk4,
+    "classical Runge-Kutta 4, fixed step `step`",
+    Rk4 { step: 1e-5 }
+);
+integrator_plugin!(
+    Dp5Fixed,
+    "dp5",
+    Dp5,
+    "Dormand-Prince 5th-order formula, fixed step `step`",
+    Dp5Fixed { step: 1e-5 }
+);
+integrator_plugin!(
+    Dopri5,
+    "dopri5",
+    Dopri5,
+    "Dormand-Prince 5(4), Hairer's step control, dense output",
+    Dopri5::default()
+);
+
+// ---------------------------------------------------------------- references
+
+macro_rules! reference_plugin {
+    ($ty:ty, $name:literal, $summary:literal, $example:expr) => {
+        #[typetag::serde(name = $name)]
+        impl ReferencePlugin for $ty {
+            fn build(&self) -> Result<Box<dyn Reference<f64> + Send + Sync>> {
+                Reference::validate(self, "reference")?;
+                Ok(Box::new(self.clone()))
+            }
+        }
+        register_plugin!(Reference, $name, $summary, $example);
+    };
+}
+
+reference_plugin!(
+    ConstantReference<f64>,
+    "constant",
+    "set point r = value",
+    ConstantReference { value: 0.5 }
+);
+reference_plugin!(
+    SineReference<f64>,
+    "sine",
+    "r = amplitude sin(frequency t + phase) + offset ([64] is sin 3t)",
+    SineReference::<f64>::paper()
+);
+reference_plugin!(
+    SumOfSines<f64>,
+    "sum_of_sines",
+    "r = sum of amplitude sin(frequency t + phase) terms + offset ([65])",
+    SumOfSines::<f64>::paper()
+);
+
+// ---------------------------------------------------------------- disturbances
+
+macro_rules! signal_plugin {
+    ($ty:ty, $name:literal, $summary:literal, $example:expr) => {
+        #[typetag::serde(name = $name)]
+        impl SignalPlugin for $ty {
+            fn build(&self) -> Result<BoxedSignal<f64>> {
+                ismh::Signal::<f64>::validate(self, $name)?;
+                Ok(Box::new(self.clone()))
+            }
+        }
+        register_plugin!(Disturbance, $name, $summary, $example);
+    };
+}
+
+signal_plugin!(Zero, "zero", "w = 0", Zero {});
+signal_plugin!(
+    Constant<f64>,
+    "constant",
+    "w = value",
+    Constant { value: 0.1 }
+);
+signal_plugin!(
+    Sine<f64>,
+    "sine",
+    "w = amplitude sin(frequency t + phase) + offset (the paper's w_u = sin t)",
+    Sine {
+        amplitude: 1.0,
+        frequency: 1.0,
+        phase: 0.0,
+        offset: 0.0
+    }
+);
+signal_plugin!(
+    Square<f64>,
+    "square",
+    "square wave with MATLAB's square() phase (the paper's w_m: amplitude 1, 1 rad/s)",
+    Square {
+        amplitude: 1.0,
+        frequency: 1.0,
+        phase: 0.0
+    }
+);
+signal_plugin!(
+    Step<f64>,
+    "step",
+    "w = before for t < time, after from then on",
+    Step {
+        time: 1.0,
+        before: 0.0,
+        after: 0.5
+    }
+);
+
+/// The sum of other disturbance signals (`type = "sum"`, `terms = [...]`).
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SumSignal {
+    /// The terms, each a disturbance plugin.
+    pub terms: Vec<Box<dyn SignalPlugin>>,
+}
+
+#[typetag::serde(name = "sum")]
+impl SignalPlugin for SumSignal {
+    fn build(&self) -> Result<BoxedSignal<f64>> {
+        let terms = self
+            .terms
+            .iter()
+            .map(|t| t.build())
+            .collect::<Result<_>>()?;
+        Ok(Box::new(SignalSum { terms }))
+    }
+}
+register_plugin!(
+    Disturbance,
+    "sum",
+    "sum of the disturbance signals in `terms`",
+    SumSignal {
+        terms: vec![
+            Box::new(Sine {
+                amplitude: 1.0,
+                frequency: 1.0,
+                phase: 0.0,
+                offset: 0.0
+            }),
+            Box::new(Step {
+                time: 2.0,
+                before: 0.0,
+                after: 0.2
+            }),
+        ]
+    }
+);
+
+// ---------------------------------------------------------------- switching laws
+
+macro_rules! switching_entry {
+    ($name:literal, $summary:literal, $example:expr) => {
+        inventory::submit! {
+            PluginEntry {
+                kind: PluginKind::SwitchingLaw,
+                name: $name,
+                summary: $summary,
+                example: || serde_json::to_value(&$example),
+            }
+        }
+    };
+}
+
+switching_entry!(
+    "sign",
+    "u1 = -Gamma sgn((DB)^T s): the corrected law (erratum E1)",
+    SwitchingFunction::<f64>::Sign
+);
+switching_entry!(
+    "unit_vector",
+    "u1 = -Gamma xi/|xi| (Cao-Xu [61])",
+    SwitchingFunction::<f64>::UnitVector
+);
+switching_entry!(
+    "saturation",
+    "boundary layer u1 = -Gamma sat(xi/width)",
+    SwitchingFunction::<f64>::Saturation { width: 0.01 }
+);
+switching_entry!(
+    "tanh",
+    "smooth u1 = -Gamma tanh(xi/width)",
+    SwitchingFunction::<f64>::Tanh { width: 0.01 }
+);
+switching_entry!(
+    "paper_literal_sign_of_s",
+    "the paper's printed [10], -Gamma sgn(s): diverges when DB < 0 (erratum E1)",
+    SwitchingFunction::<f64>::PaperLiteralSignOfS
+);

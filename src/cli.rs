@@ -1,0 +1,486 @@
+//! The `ismh` command line, as a library function so that a crate with its own plugins
+//! gets the whole command line from a `main` of one line:
+//!
+//! ```no_run
+//! fn main() -> std::process::ExitCode {
+//!     ismh_cli::cli::main()
+//! }
+//! ```
+
+use std::ffi::OsString;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde_json::{json, Map, Value};
+
+use crate::dynrun::DynRun;
+use crate::figures::{write_overlay, write_overview, Labelled, Quantity};
+use crate::output::{metrics_table_maps, prepare_output_dir};
+use crate::registry::{plugins, Progress};
+use crate::scenario::{load_all, LoadedScenario};
+use crate::{CliError, Result};
+
+/// `println!` that ignores a closed stdout (e.g. `ismh plugins | head`) instead of
+/// panicking.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
+/// ismh — integral sliding-mode + nonlinear H∞ control experiments from scenario files.
+#[derive(Debug, Parser)]
+#[command(name = "ismh", version, about, long_about = None)]
+pub struct Cli {
+    /// Print nothing but errors.
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+    /// The command.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run scenario files; write trajectory.csv, metrics.json and figures per scenario.
+    Run {
+        /// Scenario files (.toml or .json).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Output folder; each scenario gets a subfolder named after it.
+        #[arg(long, default_value = "out/run")]
+        out: PathBuf,
+        /// Print a JSON summary instead of tables.
+        #[arg(long)]
+        json: bool,
+        /// Skip the figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Run scenarios and overlay them: figures like the paper's Figures 3–6 and a
+    /// side-by-side metrics table (markdown and JSON).
+    Compare {
+        /// Scenario files (.toml or .json).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long, default_value = "out/compare")]
+        out: PathBuf,
+        /// Print a JSON summary instead of tables.
+        #[arg(long)]
+        json: bool,
+        /// Skip the figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Parse and validate scenario files without running them: dimensions, parameter
+    /// ranges and the controllers' gain conditions.
+    Check {
+        /// Scenario files (.toml or .json).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List every registered plugin with its parameters (an example instance).
+    Plugins {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Reproduce the paper's simulation study: every paper scenario, Figures 3–7, and a
+    /// report that checks the paper's claims against the numbers.
+    Reproduce {
+        /// Output folder.
+        #[arg(long, default_value = "out/reproduce")]
+        out: PathBuf,
+        /// Simulate only this many seconds of each run (for a quick look).
+        #[arg(long)]
+        horizon: Option<f64>,
+    },
+}
+
+/// Parses the process arguments and runs; the exit code is 0 on success, 2 for bad
+/// input (nothing written), 1 for a run that failed.
+pub fn main() -> ExitCode {
+    main_from(std::env::args_os())
+}
+
+/// [`main`] with explicit arguments (the first is the program name).
+pub fn main_from<I, T>(args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    match execute(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(1))
+        }
+    }
+}
+
+/// Runs a parsed command line.
+///
+/// # Errors
+/// Bad input (before anything is written) or failed runs (after the others finished).
+pub fn execute(cli: &Cli) -> Result<()> {
+    let quiet = cli.quiet;
+    match &cli.command {
+        Command::Run {
+            files,
+            out,
+            json,
+            no_plots,
+        } => run_command(files, out, *json, *no_plots, quiet, false),
+        Command::Compare {
+            files,
+            out,
+            json,
+            no_plots,
+        } => run_command(files, out, *json, *no_plots, quiet, true),
+        Command::Check { files, json } => check_command(files, *json, quiet),
+        Command::Plugins { json } => plugins_command(*json),
+        Command::Reproduce { out, horizon } => {
+            crate::report::reproduce(out, *horizon, quiet).map(|_| ())
+        }
+    }
+}
+
+/// A progress bar that appears only on a terminal and only once a run has taken a
+/// second.
+pub fn progress_for(
+    name: &str,
+    start: f64,
+    end: f64,
+    quiet: bool,
+) -> (ProgressBar, Option<Progress>) {
+    let length = ((end - start) * 1000.0).max(1.0) as u64;
+    let bar = ProgressBar::with_draw_target(Some(length), ProgressDrawTarget::hidden());
+    if quiet || !std::io::stderr().is_terminal() {
+        return (bar, None);
+    }
+    if let Ok(style) =
+        ProgressStyle::with_template("{prefix:>24} [{bar:40}] {percent:>3}% simulated, eta {eta}")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix(name.to_string());
+    let handle = bar.clone();
+    let started = Instant::now();
+    let mut visible = false;
+    let callback = move |t: f64| {
+        if !visible && started.elapsed() > Duration::from_secs(1) {
+            handle.set_draw_target(ProgressDrawTarget::stderr());
+            visible = true;
+        }
+        handle.set_position(((t - start) * 1000.0).max(0.0) as u64);
+    };
+    (bar, Some(Box::new(callback)))
+}
+
+/// Runs one loaded scenario with a progress bar.
+///
+/// # Errors
+/// Set-up errors of the run (the scenario was checked already, so rare).
+pub fn run_loaded(loaded: &LoadedScenario, quiet: bool) -> Result<DynRun> {
+    let sim = &loaded.scenario.simulation;
+    let (bar, progress) = progress_for(&loaded.scenario.metadata.name, sim.start, sim.end, quiet);
+    let run = loaded
+        .scenario
+        .run(progress)
+        .map_err(|source| CliError::Scenario {
+            path: loaded.path.clone(),
+            source,
+        });
+    bar.finish_and_clear();
+    run
+}
+
+fn unique_names(loaded: &[LoadedScenario]) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    for l in loaded {
+        let base = sanitize(&l.scenario.metadata.name);
+        let mut name = base.clone();
+        let mut k = 2;
+        while names.contains(&name) {
+            name = format!("{base}_{k}");
+            k += 1;
+        }
+        names.push(name);
+    }
+    names
+}
+
+fn sanitize(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if s.is_empty() {
+        "scenario".into()
+    } else {
+        s
+    }
+}
+
+fn write_json(path: &Path, value: &Value) -> Result<()> {
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| CliError::Usage(format!("cannot encode {}: {e}", path.display())))?;
+    std::fs::write(path, text + "\n").map_err(|source| CliError::Io {
+        action: "cannot write",
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Writes a run's files into `dir`: `trajectory.csv`, `metrics.json` (with the failure,
+/// if any), `conditions.json`, and `overview.svg/png` unless `plots` is false.
+///
+/// # Errors
+/// I/O errors naming the file; plotting errors.
+pub fn write_run(
+    dir: &Path,
+    loaded: &LoadedScenario,
+    run: &DynRun,
+    plots: bool,
+) -> Result<Vec<PathBuf>> {
+    prepare_output_dir(dir)?;
+    let mut files = Vec::new();
+    let csv = dir.join("trajectory.csv");
+    let file = std::fs::File::create(&csv).map_err(|source| CliError::Io {
+        action: "cannot write",
+        path: csv.clone(),
+        source,
+    })?;
+    let mut w = std::io::BufWriter::new(file);
+    run.write_csv(&mut w)
+        .and_then(|_| std::io::Write::flush(&mut w))
+        .map_err(|source| CliError::Io {
+            action: "cannot write",
+            path: csv.clone(),
+            source,
+        })?;
+    files.push(csv);
+    let mut metrics = run.metrics_map();
+    if let Some(f) = &run.failure {
+        metrics.insert("failure".into(), Value::String(f.to_string()));
+        metrics.insert("complete".into(), Value::Bool(false));
+    } else {
+        metrics.insert("complete".into(), Value::Bool(true));
+    }
+    let mut doc = Map::new();
+    doc.insert(run.controller.clone(), Value::Object(metrics));
+    let path = dir.join("metrics.json");
+    write_json(&path, &Value::Object(doc))?;
+    files.push(path);
+    let path = dir.join("conditions.json");
+    write_json(&path, &json!(loaded.report))?;
+    files.push(path);
+    if plots {
+        let title = format!(
+            "{} — {}",
+            loaded.scenario.metadata.name, loaded.scenario.metadata.description
+        );
+        files.extend(
+            write_overview(&dir.join("overview"), &title, run)
+                .map_err(|e| CliError::Usage(e.to_string()))?,
+        );
+    }
+    Ok(files)
+}
+
+fn print_conditions(loaded: &LoadedScenario) {
+    let r = &loaded.report;
+    say!(
+        "{}: {} (W_m = {}, W_u = {})",
+        loaded.path.display(),
+        r.dims,
+        r.bounds.matched,
+        r.bounds.unmatched
+    );
+    for c in &r.conditions {
+        say!("  {c}");
+    }
+}
+
+fn run_command(
+    files: &[PathBuf],
+    out: &Path,
+    json_out: bool,
+    no_plots: bool,
+    quiet: bool,
+    compare: bool,
+) -> Result<()> {
+    // Everything is checked, and the folder proven writable, before anything runs.
+    let loaded = load_all(files)?;
+    prepare_output_dir(out)?;
+    let names = unique_names(&loaded);
+    let mut runs = Vec::new();
+    let mut summary = Vec::new();
+    let mut failed = None;
+    for (l, name) in loaded.iter().zip(&names) {
+        let run = run_loaded(l, quiet)?;
+        let dir = if compare {
+            out.join("runs").join(name)
+        } else {
+            out.join(name)
+        };
+        let written = write_run(&dir, l, &run, !no_plots && !compare)?;
+        if let Some(f) = &run.failure {
+            failed.get_or_insert_with(|| CliError::RunFailed {
+                path: l.path.clone(),
+                source: f.clone(),
+            });
+        }
+        summary.push(json!({
+            "scenario": l.path,
+            "name": name,
+            "controller": run.controller,
+            "out": dir,
+            "files": written,
+            "metrics": run.metrics_map(),
+            "conditions": l.report.conditions,
+            "failure": run.failure.as_ref().map(|f| f.to_string()),
+        }));
+        runs.push(run);
+    }
+    let columns: Vec<(String, Map<String, Value>)> = names
+        .iter()
+        .zip(&runs)
+        .map(|(n, r)| (n.clone(), r.metrics_map()))
+        .collect();
+    let table = metrics_table_maps(&columns);
+    if compare {
+        std::fs::write(
+            out.join("comparison.md"),
+            format!("# Comparison\n\n{table}"),
+        )
+        .map_err(|source| CliError::Io {
+            action: "cannot write",
+            path: out.join("comparison.md"),
+            source,
+        })?;
+        let doc: Map<String, Value> = columns
+            .iter()
+            .map(|(n, m)| (n.clone(), Value::Object(m.clone())))
+            .collect();
+        write_json(&out.join("comparison.json"), &Value::Object(doc))?;
+        if !no_plots {
+            let labelled: Vec<Labelled<'_>> = names
+                .iter()
+                .zip(&runs)
+                .map(|(n, r)| Labelled {
+                    label: n.clone(),
+                    run: r,
+                })
+                .collect();
+            let plot_err = |e: crate::plot::PlotError| CliError::Usage(e.to_string());
+            let errors: Vec<Quantity> = (0..runs.first().map_or(0, |r| r.naming.errors.len()))
+                .map(Quantity::Error)
+                .collect();
+            write_overlay(
+                &out.join("errors"),
+                "Tracking errors",
+                &labelled,
+                &errors,
+                None,
+            )
+            .map_err(plot_err)?;
+            write_overlay(
+                &out.join("sliding_and_command"),
+                "Sliding variable and actuator command",
+                &labelled,
+                &[Quantity::Sliding, Quantity::Command],
+                None,
+            )
+            .map_err(plot_err)?;
+        }
+    }
+    if json_out {
+        say!(
+            "{}",
+            serde_json::to_string_pretty(&json!({ "runs": summary })).unwrap_or_default()
+        );
+    } else if !quiet {
+        say!("{table}");
+        say!("Gain conditions:");
+        for l in &loaded {
+            print_conditions(l);
+        }
+        say!("\nWrote {}", out.display());
+    }
+    match failed {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+fn check_command(files: &[PathBuf], json_out: bool, quiet: bool) -> Result<()> {
+    let loaded = load_all(files)?;
+    if json_out {
+        let doc: Vec<Value> = loaded
+            .iter()
+            .map(|l| json!({ "scenario": l.path, "ok": true, "report": l.report }))
+            .collect();
+        say!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+    } else if !quiet {
+        for l in &loaded {
+            print_conditions(l);
+        }
+        say!("{} scenario(s) valid.", loaded.len());
+    }
+    Ok(())
+}
+
+fn plugins_command(json_out: bool) -> Result<()> {
+    let all = plugins();
+    if json_out {
+        let doc: Vec<Value> = all
+            .iter()
+            .map(|p| {
+                json!({
+                    "kind": p.kind,
+                    "name": p.name,
+                    "summary": p.summary,
+                    "example": (p.example)().unwrap_or(Value::Null),
+                })
+            })
+            .collect();
+        say!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        return Ok(());
+    }
+    let mut last = None;
+    for p in all {
+        if last != Some(p.kind) {
+            say!("\n{:?} plugins — {}:", p.kind, p.kind.section());
+            last = Some(p.kind);
+        }
+        say!("  {:<24} {}", p.name, p.summary);
+        if let Ok(example) = (p.example)() {
+            say!("  {:<24} e.g. {}", "", example);
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,248 @@
+//! Runs of any dimension behind one type, and the bridge from the dynamic registry to
+//! the static simulator.
+
+use std::any::Any;
+use std::io::Write;
+
+use ismh::{write_csv_row, BoxedSignal, Controller, Error, Metrics, Run, Simulator, VectorSignal};
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+
+use crate::registry::{BuiltinIntegrator, DynPlant, RunSetup, SignalPlugin};
+
+/// How the figures of merit are named (spec §9 names for the FJR: `x1`…, `voltage`,
+/// `v`, 10 V).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MetricNaming {
+    /// Names of the tracking-error components.
+    pub errors: Vec<String>,
+    /// Name of the actuator command (e.g. `voltage`).
+    pub command: String,
+    /// Its symbol (e.g. `v`).
+    pub symbol: String,
+    /// The actuator limit, if any.
+    pub limit: Option<f64>,
+    /// Units of the tracking-error components (for plot labels; may be empty).
+    #[serde(default)]
+    pub error_units: Vec<String>,
+    /// Unit of the sliding variable.
+    #[serde(default)]
+    pub sliding_unit: String,
+    /// Unit of the command (e.g. `V`).
+    #[serde(default)]
+    pub command_unit: String,
+}
+
+impl MetricNaming {
+    /// A plot label `name [unit]` (or just `name`).
+    pub fn label(name: &str, unit: &str) -> String {
+        if unit.is_empty() {
+            name.to_string()
+        } else {
+            format!("{name} [{unit}]")
+        }
+    }
+}
+
+fn limit_label(limit: f64) -> String {
+    if limit.fract() == 0.0 && limit.abs() < 1e15 {
+        format!("{}", limit as i64)
+    } else {
+        format!("{limit}")
+    }
+}
+
+/// The figures of merit of spec §9 as a JSON object with their standard names:
+/// `rms_x1, max_abs_x1, …, iae_x1, ise_x1, …, peak_voltage, energy_v2, time_over_10v,
+/// tv_voltage_per_s, sup_abs_s, rms_s, l2_gain, rhs_evals, steps_accepted,
+/// steps_rejected` (error, command and limit names from `naming`).
+pub fn metrics_map(m: &Metrics, naming: &MetricNaming) -> Map<String, Value> {
+    let mut map = Map::new();
+    let mut put = |k: String, v: Value| {
+        map.insert(k, v);
+    };
+    for (name, e) in naming.errors.iter().zip(&m.errors) {
+        put(format!("rms_{name}"), e.rms.into());
+        put(format!("max_abs_{name}"), e.max_abs.into());
+    }
+    for (name, e) in naming.errors.iter().zip(&m.errors) {
+        put(format!("iae_{name}"), e.iae.into());
+        put(format!("ise_{name}"), e.ise.into());
+    }
+    let (cmd, sym) = (&naming.command, &naming.symbol);
+    put(format!("peak_{cmd}"), m.peak_command.into());
+    put(format!("energy_{sym}2"), m.command_energy.into());
+    if let Some(limit) = naming.limit {
+        put(
+            format!("time_over_{}{sym}", limit_label(limit)),
+            m.time_over_limit.into(),
+        );
+    }
+    put(format!("tv_{cmd}_per_s"), m.command_variation_per_s.into());
+    put("sup_abs_s".into(), m.sup_abs_sliding.into());
+    put("rms_s".into(), m.rms_sliding.into());
+    put("l2_gain".into(), m.l2_gain.into());
+    put("rhs_evals".into(), m.stats.rhs_evals.into());
+    put("steps_accepted".into(), m.stats.steps_accepted.into());
+    put("steps_rejected".into(), m.stats.steps_rejected.into());
+    map
+}
+
+/// A finished run of any dimension: a table of samples plus the figures of merit.
+#[derive(Clone, Debug)]
+pub struct DynRun {
+    /// The controller's name.
+    pub controller: String,
+    /// Column names (`t`, plant states, reference, errors, `s`, `u0`, `u1`, inputs,
+    /// command, `w_m`, `w_u`).
+    pub columns: Vec<String>,
+    /// Row-major samples, `columns.len()` values each.
+    pub data: Vec<f64>,
+    /// Figures of merit.
+    pub metrics: Metrics,
+    /// Their naming.
+    pub naming: MetricNaming,
+    /// Why the run stopped early, if it did.
+    pub failure: Option<Error>,
+}
+
+impl DynRun {
+    /// Converts a statically typed run.
+    pub fn from_run<const N: usize, const M: usize, const P: usize>(
+        run: Run<f64, N, M, P>,
+        naming: MetricNaming,
+    ) -> Self {
+        let mut data = Vec::with_capacity(run.trajectory.len() * run.columns.len());
+        for s in &run.trajectory {
+            s.push_values(&mut data);
+        }
+        DynRun {
+            controller: run.controller,
+            columns: run.columns,
+            data,
+            metrics: run.metrics,
+            naming,
+            failure: run.failure,
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.data.len().checked_div(self.columns.len()).unwrap_or(0)
+    }
+
+    /// `true` when nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The values of one column, or `None` for an unknown name.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let j = self.columns.iter().position(|c| c == name)?;
+        let w = self.columns.len();
+        Some(self.data.chunks_exact(w).map(|row| row[j]).collect())
+    }
+
+    /// Writes the samples as CSV with a header row.
+    ///
+    /// # Errors
+    /// Any I/O error.
+    pub fn write_csv<W: Write>(&self, mut w: W) -> std::io::Result<()> {
+        writeln!(w, "{}", self.columns.join(","))?;
+        for row in self.data.chunks_exact(self.columns.len().max(1)) {
+            write_csv_row(&mut w, row)?;
+        }
+        Ok(())
+    }
+
+    /// The figures of merit under their standard names.
+    pub fn metrics_map(&self) -> Map<String, Value> {
+        metrics_map(&self.metrics, &self.naming)
+    }
+}
+
+fn signals<const K: usize>(
+    plugins: &[Box<dyn SignalPlugin>],
+    what: &str,
+) -> ismh::Result<[BoxedSignal<f64>; K]> {
+    let built: Vec<BoxedSignal<f64>> = if plugins.is_empty() {
+        (0..K)
+            .map(|_| Box::new(ismh::Zero {}) as BoxedSignal<f64>)
+            .collect()
+    } else {
+        plugins
+            .iter()
+            .map(|p| p.build())
+            .collect::<ismh::Result<_>>()?
+    };
+    let found = built.len();
+    let array: [BoxedSignal<f64>; K] = built.try_into().map_err(|_| Error::DimensionMismatch {
+        what: format!("{what} (one signal per channel)"),
+        expected: K,
+        found,
+    })?;
+    array.validate(what)?;
+    Ok(array)
+}
+
+/// Runs a statically typed controller on a plant built by a [`crate::registry::PlantPlugin`]:
+/// checks the plant's dimensions, builds the disturbances, dispatches on the integrator,
+/// and converts the result. This is all a [`crate::registry::ControllerPlugin`] needs in
+/// its `simulate`.
+///
+/// # Errors
+/// A plant of other dimensions, disturbance or initial-state counts that do not match,
+/// invalid settings. A run-time failure is kept in the run.
+pub fn simulate_static<C, const N: usize, const M: usize, const P: usize>(
+    plant: Box<dyn Any + Send>,
+    controller: C,
+    setup: RunSetup<'_>,
+) -> ismh::Result<DynRun>
+where
+    C: Controller<f64, N, M, P>,
+{
+    let plant: DynPlant<N, M, P> = *plant.downcast::<DynPlant<N, M, P>>().map_err(|_| {
+        Error::Config(format!(
+            "controller `{}` needs a plant with {N} states, {M} inputs and {P} unmatched \
+             channels; choose a plant of these dimensions",
+            controller.name()
+        ))
+    })?;
+    let matched: [BoxedSignal<f64>; M] = signals(setup.matched, "disturbances.matched")?;
+    let unmatched: [BoxedSignal<f64>; P] = signals(setup.unmatched, "disturbances.unmatched")?;
+    let x0 = if setup.initial_state.is_empty() {
+        SVector::<f64, N>::zeros()
+    } else if setup.initial_state.len() == N {
+        SVector::<f64, N>::from_column_slice(setup.initial_state)
+    } else {
+        return Err(Error::DimensionMismatch {
+            what: "simulation.initial_state".into(),
+            expected: N,
+            found: setup.initial_state.len(),
+        });
+    };
+    let naming = setup.naming.clone();
+    let options = setup.options.clone();
+    let progress = setup.progress;
+    macro_rules! go {
+        ($integrator:expr) => {{
+            let mut sim =
+                Simulator::new(plant, controller, $integrator.clone(), matched, unmatched)
+                    .initial_state(x0)
+                    .options(options);
+            if let Some(p) = progress {
+                sim = sim.on_progress(p);
+            }
+            let mut naming = naming;
+            naming.errors = (0..N).map(|i| sim.controller.error_name(i)).collect();
+            DynRun::from_run(sim.run_keeping_partial()?, naming)
+        }};
+    }
+    Ok(match setup.integrator.builtin() {
+        BuiltinIntegrator::Euler(i) => go!(i),
+        BuiltinIntegrator::Rk4(i) => go!(i),
+        BuiltinIntegrator::Dp5(i) => go!(i),
+        BuiltinIntegrator::Dopri5(i) => go!(i),
+    })
+}
