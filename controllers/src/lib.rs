@@ -32,6 +32,7 @@
 
 pub mod backstepping;
 pub mod cao_xu;
+pub mod certificate;
 mod conditions;
 pub mod ismh_fjr;
 pub mod sliding;
@@ -40,5 +41,6 @@ pub use backstepping::{
     Backstepping, BacksteppingGains, DerivativeModel, FjrErrorSystem, TrackingErrors,
 };
 pub use cao_xu::{CaoXuFjr, CaoXuFjrParams};
+pub use certificate::{CertificateTest, FjrCertificate, GammaSearch};
 pub use ismh_fjr::{IsmhFjr, IsmhFjrParams};
 pub use sliding::FjrSlidingController;

@@ -59,6 +59,7 @@ pub mod controller;
 pub mod error;
 pub mod hinf;
 pub mod integrator;
+pub mod linear;
 pub mod metrics;
 pub mod scalar;
 pub mod signal;
@@ -67,6 +68,7 @@ pub mod state;
 pub mod surface;
 pub mod switching;
 pub mod system;
+pub mod verify;
 
 pub use actuator::Actuator;
 pub use condition::Condition;
