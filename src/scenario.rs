@@ -284,9 +284,16 @@ impl Scenario {
             Format::Toml => toml::from_str::<Scenario>(text).map_err(|e| e.to_string()),
             Format::Json => serde_json::from_str::<Scenario>(text).map_err(|e| e.to_string()),
         };
-        let mut scenario = parsed.map_err(|message| CliError::Parse {
-            path: path.to_path_buf(),
-            message: message.trim_end().to_string(),
+        let mut scenario = parsed.map_err(|message| {
+            let mut message = message.trim_end().to_string();
+            if let Some(hint) = diagnose_types(text, format) {
+                message.push('\n');
+                message.push_str(&hint);
+            }
+            CliError::Parse {
+                path: path.to_path_buf(),
+                message,
+            }
         })?;
         if scenario.metadata.name.is_empty() {
             scenario.metadata.name = path
@@ -491,6 +498,79 @@ impl Scenario {
         };
         self.controller.simulate(plant, setup)
     }
+}
+
+fn kind_of(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "nothing",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "a list",
+        serde_json::Value::Object(_) => "a table",
+    }
+}
+
+/// Names the fields whose value has the wrong kind, by comparing each plugin table with
+/// the registered example of its `type` (serde reports the type error without the field
+/// name once a plugin's table has been buffered).
+fn diagnose_types(text: &str, format: Format) -> Option<String> {
+    use crate::registry::{plugins, PluginKind};
+    let doc: serde_json::Value = match format {
+        Format::Toml => serde_json::to_value(toml::from_str::<toml::Table>(text).ok()?).ok()?,
+        Format::Json => serde_json::from_str(text).ok()?,
+    };
+    let mut sections: Vec<(String, PluginKind, &serde_json::Value)> = Vec::new();
+    for (key, kind) in [
+        ("plant", PluginKind::Plant),
+        ("controller", PluginKind::Controller),
+        ("integrator", PluginKind::Integrator),
+        ("reference", PluginKind::Reference),
+    ] {
+        if let Some(v) = doc.get(key) {
+            sections.push((key.to_string(), kind, v));
+        }
+    }
+    for channel in ["matched", "unmatched"] {
+        if let Some(serde_json::Value::Array(items)) =
+            doc.get("disturbances").and_then(|d| d.get(channel))
+        {
+            for (i, v) in items.iter().enumerate() {
+                sections.push((
+                    format!("disturbances.{channel}[{i}]"),
+                    PluginKind::Disturbance,
+                    v,
+                ));
+            }
+        }
+    }
+    let mut hints = Vec::new();
+    for (section, kind, table) in sections {
+        let Some(name) = table.get("type").and_then(|t| t.as_str()) else {
+            continue;
+        };
+        let Some(entry) = plugins()
+            .into_iter()
+            .find(|e| e.kind == kind && e.name == name)
+        else {
+            continue;
+        };
+        let (Ok(example), Some(fields)) = ((entry.example)(), table.as_object()) else {
+            continue;
+        };
+        for (field, value) in fields {
+            let Some(expected) = example.get(field) else {
+                continue;
+            };
+            let (want, got) = (kind_of(expected), kind_of(value));
+            if want != got && !expected.is_null() {
+                hints.push(format!(
+                    "field `{section}.{field}` must be {want} (for example {expected}), but is {got}"
+                ));
+            }
+        }
+    }
+    (!hints.is_empty()).then(|| hints.join("\n"))
 }
 
 /// Sets `a.b.c = value` in a TOML table, creating intermediate tables.
