@@ -63,7 +63,11 @@ impl CliError {
             | CliError::Usage(_)
             | CliError::Parse { .. }
             | CliError::Scenario { .. } => 2,
-            CliError::Io { action, .. } if action.starts_with("cannot create") => 2,
+            CliError::Io { action, .. }
+                if action.starts_with("cannot create") || action.starts_with("cannot read") =>
+            {
+                2
+            }
             _ => 1,
         }
     }

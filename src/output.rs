@@ -1,5 +1,5 @@
-//! Writing runs: trajectory CSV, `metrics.json` with the FJR figure names of spec §9,
-//! and a readable table.
+//! Writing runs: trajectory CSV, `metrics.json` with the figure names of spec §9, and
+//! readable tables.
 
 use std::fs;
 use std::io::{BufWriter, Write};
@@ -8,37 +8,9 @@ use std::path::{Path, PathBuf};
 use ismh::{Condition, Metrics};
 use serde_json::{Map, Value};
 
-use crate::paper::PaperRun;
+use crate::dynrun::{metrics_map, DynRun};
+use crate::paper::{fjr_naming, PaperRun};
 use crate::{CliError, Result};
-
-/// The figures of merit of an FJR run under the names of spec §9 (x1 link error, x3
-/// joint error, voltage command).
-pub fn fjr_metrics(m: &Metrics) -> Map<String, Value> {
-    let e = |i: usize| m.errors.get(i).copied().unwrap_or_default();
-    let (x1, x3) = (e(0), e(2));
-    let entries: [(&str, Value); 16] = [
-        ("rms_x1", x1.rms.into()),
-        ("max_abs_x1", x1.max_abs.into()),
-        ("rms_x3", x3.rms.into()),
-        ("max_abs_x3", x3.max_abs.into()),
-        ("iae_x1", x1.iae.into()),
-        ("ise_x1", x1.ise.into()),
-        ("peak_voltage", m.peak_command.into()),
-        ("energy_v2", m.command_energy.into()),
-        ("time_over_10v", m.time_over_limit.into()),
-        ("tv_voltage_per_s", m.command_variation_per_s.into()),
-        ("sup_abs_s", m.sup_abs_sliding.into()),
-        ("rms_s", m.rms_sliding.into()),
-        ("l2_gain", m.l2_gain.into()),
-        ("rhs_evals", m.stats.rhs_evals.into()),
-        ("steps_accepted", m.stats.steps_accepted.into()),
-        ("steps_rejected", m.stats.steps_rejected.into()),
-    ];
-    entries
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect()
-}
 
 /// Creates the output folder and proves it writable, before any run starts.
 ///
@@ -88,13 +60,14 @@ pub fn write_runs(dir: &Path, runs: &[PaperRun]) -> Result<Vec<PathBuf>> {
     let mut metrics = Map::new();
     let mut conditions = Map::new();
     for r in runs {
-        let name = r.run.controller.clone();
+        let run = DynRun::from_run(r.run.clone(), fjr_naming());
+        let name = run.controller.clone();
         let path = dir.join(format!("{name}.csv"));
         let mut w = create(path.clone())?;
-        r.run.write_csv(&mut w).map_err(io_at(&path))?;
+        run.write_csv(&mut w).map_err(io_at(&path))?;
         w.flush().map_err(io_at(&path))?;
         written.push(path);
-        metrics.insert(name.clone(), Value::Object(fjr_metrics(&r.run.metrics)));
+        metrics.insert(name.clone(), Value::Object(run.metrics_map()));
         conditions.insert(
             name,
             serde_json::to_value(&r.conditions).unwrap_or(Value::Null),
@@ -126,11 +99,11 @@ fn fmt_number(v: &Value) -> String {
     }
 }
 
-/// A markdown table: one row per figure of merit, one column per run.
+/// A markdown table of FJR runs: one row per figure of merit, one column per run.
 pub fn metrics_table(runs: &[(String, &Metrics)]) -> String {
     let maps: Vec<(String, Map<String, Value>)> = runs
         .iter()
-        .map(|(name, m)| (name.clone(), fjr_metrics(m)))
+        .map(|(name, m)| (name.clone(), metrics_map(m, &fjr_naming())))
         .collect();
     metrics_table_maps(&maps)
 }

@@ -190,6 +190,21 @@ where
     })
 }
 
+/// The names of the FJR figures of merit (spec §9): errors x1…x4, command `voltage`
+/// (symbol `v`, unit V) with the 10 V limit.
+pub fn fjr_naming() -> crate::dynrun::MetricNaming {
+    let s = |v: &str| v.to_string();
+    crate::dynrun::MetricNaming {
+        errors: vec![s("x1"), s("x2"), s("x3"), s("x4")],
+        command: s("voltage"),
+        symbol: s("v"),
+        limit: Some(10.0),
+        error_units: vec![s("rad"), s("rad/s"), s("rad"), s("rad/s")],
+        sliding_unit: s("rad/s"),
+        command_unit: s("V"),
+    }
+}
+
 /// A finished paper run with the gain conditions of its controller.
 #[derive(Clone, Debug)]
 pub struct PaperRun {

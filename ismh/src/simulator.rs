@@ -23,6 +23,9 @@ use crate::{
     Integrator, Metrics, MetricsAccumulator, OdeState, Result, Scalar, StepStats, VectorSignal,
 };
 
+/// The most samples a run records (the trajectory is allocated before the run starts).
+pub const MAX_OUTPUT_SAMPLES: f64 = 1e8;
+
 /// How the controller is executed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
@@ -88,6 +91,25 @@ impl<T: Scalar> SimulationOptions<T> {
             ));
         }
         crate::error::require_positive("simulation.output_interval", f(self.output_interval))?;
+        let span = f(self.end) - f(self.start);
+        if f(self.output_interval) > span {
+            return Err(Error::invalid(
+                "simulation.output_interval",
+                f(self.output_interval),
+                format!("at most the run length end − start = {span}"),
+            ));
+        }
+        let samples = span / f(self.output_interval);
+        if samples > MAX_OUTPUT_SAMPLES {
+            return Err(Error::invalid(
+                "simulation.output_interval",
+                f(self.output_interval),
+                format!(
+                    "large enough that the run records at most {MAX_OUTPUT_SAMPLES:e} samples \
+                     ({samples:.3e} requested): raise it or shorten the run"
+                ),
+            ));
+        }
         if let ControllerMode::Sampled { period } = self.mode {
             crate::error::require_positive("simulation.mode.period", f(period))?;
         }

@@ -1,0 +1,119 @@
+//! The plugin registry: every built-in name is registered, and every plugin round-trips
+//! through its typetag trait object unchanged.
+
+use ismh::SwitchingFunction;
+use ismh_cli::registry::{
+    plugins, ControllerPlugin, IntegratorPlugin, PlantPlugin, PluginKind, ReferencePlugin,
+    SignalPlugin,
+};
+use serde_json::Value;
+
+const BUILT_INS: &[(PluginKind, &str)] = &[
+    (PluginKind::Plant, "flexible_joint"),
+    (PluginKind::Controller, "ismh_fjr"),
+    (PluginKind::Controller, "cao_xu_fjr"),
+    (PluginKind::Integrator, "euler"),
+    (PluginKind::Integrator, "rk4"),
+    (PluginKind::Integrator, "dp5"),
+    (PluginKind::Integrator, "dopri5"),
+    (PluginKind::Reference, "constant"),
+    (PluginKind::Reference, "sine"),
+    (PluginKind::Reference, "sum_of_sines"),
+    (PluginKind::Disturbance, "zero"),
+    (PluginKind::Disturbance, "constant"),
+    (PluginKind::Disturbance, "sine"),
+    (PluginKind::Disturbance, "square"),
+    (PluginKind::Disturbance, "step"),
+    (PluginKind::Disturbance, "sum"),
+    (PluginKind::SwitchingLaw, "sign"),
+    (PluginKind::SwitchingLaw, "unit_vector"),
+    (PluginKind::SwitchingLaw, "saturation"),
+    (PluginKind::SwitchingLaw, "tanh"),
+    (PluginKind::SwitchingLaw, "paper_literal_sign_of_s"),
+];
+
+#[test]
+fn every_built_in_name_is_registered() {
+    let all = plugins();
+    for (kind, name) in BUILT_INS {
+        assert!(
+            all.iter().any(|e| e.kind == *kind && e.name == *name),
+            "{kind:?} `{name}` is not registered"
+        );
+    }
+    // Names are unique within a role.
+    for (i, a) in all.iter().enumerate() {
+        for b in &all[i + 1..] {
+            assert!(
+                !(a.kind == b.kind && a.name == b.name),
+                "duplicate {}",
+                a.name
+            );
+        }
+    }
+}
+
+fn round_trip<T>(value: &Value) -> Value
+where
+    T: serde::Serialize + serde::de::DeserializeOwned,
+{
+    let loaded: T = serde_json::from_value(value.clone()).unwrap();
+    serde_json::to_value(&loaded).unwrap()
+}
+
+#[test]
+fn every_plugin_round_trips_through_its_trait_object() {
+    let all = plugins();
+    assert!(all.len() >= BUILT_INS.len());
+    for entry in all {
+        let example = (entry.example)().unwrap();
+        // The listing's name is the name the file format uses.
+        assert_eq!(example["type"], Value::from(entry.name), "{}", entry.name);
+        let back = match entry.kind {
+            PluginKind::Plant => round_trip::<Box<dyn PlantPlugin>>(&example),
+            PluginKind::Controller => round_trip::<Box<dyn ControllerPlugin>>(&example),
+            PluginKind::Integrator => round_trip::<Box<dyn IntegratorPlugin>>(&example),
+            PluginKind::Reference => round_trip::<Box<dyn ReferencePlugin>>(&example),
+            PluginKind::Disturbance => round_trip::<Box<dyn SignalPlugin>>(&example),
+            PluginKind::SwitchingLaw => round_trip::<SwitchingFunction<f64>>(&example),
+        };
+        assert_eq!(back, example, "{:?} {}", entry.kind, entry.name);
+        // And through TOML, the primary file format (as a table under a key; TOML has no
+        // null, so absent optional fields are simply left out).
+        if entry.kind != PluginKind::SwitchingLaw {
+            let wrapped = serde_json::json!({ "x": without_nulls(example) });
+            let text = toml::to_string(&wrapped).unwrap();
+            let parsed: toml::Table = toml::from_str(&text).unwrap();
+            assert_eq!(
+                serde_json::to_value(&parsed).unwrap(),
+                wrapped,
+                "{}",
+                entry.name
+            );
+        }
+    }
+}
+
+fn without_nulls(v: Value) -> Value {
+    match v {
+        Value::Object(m) => Value::Object(
+            m.into_iter()
+                .filter(|(_, v)| !v.is_null())
+                .map(|(k, v)| (k, without_nulls(v)))
+                .collect(),
+        ),
+        Value::Array(a) => Value::Array(a.into_iter().map(without_nulls).collect()),
+        other => other,
+    }
+}
+
+#[test]
+fn unknown_plugin_names_list_the_known_ones() {
+    let err = serde_json::from_value::<Box<dyn PlantPlugin>>(serde_json::json!({"type": "fjr"}))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("fjr") && err.contains("flexible_joint"),
+        "{err}"
+    );
+}
