@@ -26,3 +26,8 @@ pub use ismh;
 pub use ismh_controllers as controllers;
 pub use ismh_integrators as integrators;
 pub use ismh_plants as plants;
+
+/// The README's code blocks, compiled and run as doc tests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
