@@ -3,6 +3,7 @@
 
 use std::any::Any;
 
+use ismh::signal::{BandLimitedNoise, BandLimitedNoiseParams, Chirp};
 use ismh::{
     BoxedSignal, Condition, Constant, ConstantReference, Error, Reference, Result, SignalSum, Sine,
     SineReference, Square, Step, SumOfSines, SwitchingFunction, Zero,
@@ -257,6 +258,31 @@ signal_plugin!(
         before: 0.0,
         after: 0.5
     }
+);
+
+signal_plugin!(
+    Chirp<f64>,
+    "chirp",
+    "linear sweep w = amplitude sin(phase), frequency rising from start_frequency to \
+     end_frequency (rad/s) over duration s, then held",
+    Chirp {
+        amplitude: 1.0,
+        start_frequency: 0.5,
+        end_frequency: 30.0,
+        duration: 20.0
+    }
+);
+signal_plugin!(
+    BandLimitedNoise<f64>,
+    "band_limited_noise",
+    "deterministic noise: components sines below cutoff (rad/s), seeded phases, RMS \
+     amplitude/sqrt(2)",
+    BandLimitedNoise::new(BandLimitedNoiseParams {
+        amplitude: 1.0,
+        cutoff: 30.0,
+        seed: 1,
+        components: 64
+    })
 );
 
 /// The sum of other disturbance signals (`type = "sum"`, `terms = [...]`).

@@ -105,6 +105,81 @@ pub enum Command {
         #[arg(long)]
         horizon: Option<f64>,
     },
+    /// Check what a scenario's gains guarantee: the ISM gain conditions, the H∞
+    /// certificate (positivity of V (eq. 44), d1…d4, the exact HJI test and the paper's
+    /// test (eq. 49)), the smallest certified γ, and the L2 gain w_u → z three ways
+    /// (certified, true norm of the linear closed loop, simulated) with the H∞ term on
+    /// and off (erratum E8).
+    Certify {
+        /// Scenario files (.toml or .json).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Output weight ρ of z = (u0, ρx) (default: the scenario's
+        /// simulation.output_weight, 1 unless set).
+        #[arg(long)]
+        rho: Option<f64>,
+        /// Penalty ε of F = ε‖x‖² at which the scenario's own (γ, β2, β5) is checked.
+        #[arg(long, default_value_t = 0.05)]
+        epsilon: f64,
+        /// Integration step (s) of the empirical runs: RK4 at this step replaces the
+        /// scenario's integrator (default: keep the scenario's integrator).
+        #[arg(long)]
+        step: Option<f64>,
+        /// Skip the simulations (no empirical γ̂; the analysis takes milliseconds).
+        #[arg(long)]
+        no_simulation: bool,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run many variants of scenarios in parallel: parameter grids (`--set`) and random
+    /// samples (`--sample`); every finished run is appended to results.jsonl/.csv at once,
+    /// so nothing is lost if the sweep is stopped, and `--resume` completes it.
+    Sweep(SweepArgs),
+    /// Merge the results folders of sweep shards into one (sorted by run id: the same
+    /// file a single unsharded sweep writes).
+    SweepMerge {
+        /// Folders written by `ismh sweep --shard I/N`.
+        #[arg(required = true)]
+        folders: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// Options of `ismh sweep`.
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// Scenario files (.toml or .json); each is swept over the same parameters.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// A grid parameter: key=a:b:step (inclusive), key=v1,v2,… or key=v; keys are
+    /// dotted paths into the file, list elements by index (disturbances.unmatched.0.amplitude).
+    #[arg(long = "set", value_name = "KEY=GRID")]
+    pub set: Vec<String>,
+    /// A random parameter: key=normal(mean,std), key=uniform(low,high), or key=seed (the
+    /// run's seed, for seeded noise).
+    #[arg(long = "sample", value_name = "KEY=DIST")]
+    pub sample: Vec<String>,
+    /// Random samples per grid point.
+    #[arg(long, default_value_t = 1)]
+    pub samples: u64,
+    /// Seed of the sweep: the same seed gives the same runs, bit for bit.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder (results.jsonl, results.csv, summary.md/json, cdf_*.png).
+    #[arg(long, default_value = "out/sweep")]
+    pub out: PathBuf,
+    /// Continue the sweep already in --out, skipping the runs it has.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run only part I of N (runs with id mod N = I), for spreading a sweep over machines.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// Parses the process arguments and runs; the exit code is 0 on success, 2 for bad
@@ -159,7 +234,112 @@ pub fn execute(cli: &Cli) -> Result<()> {
         Command::Reproduce { out, horizon } => {
             crate::report::reproduce(out, *horizon, quiet).map(|_| ())
         }
+        Command::Certify {
+            files,
+            rho,
+            epsilon,
+            step,
+            no_simulation,
+            json,
+        } => {
+            let options = crate::certify::CertifyOptions {
+                rho: *rho,
+                epsilon: *epsilon,
+                step: *step,
+                simulate: !*no_simulation,
+                ..crate::certify::CertifyOptions::default()
+            };
+            certify_command(files, &options, *json, quiet)
+        }
+        Command::Sweep(args) => sweep_command(args, quiet),
+        Command::SweepMerge { folders, out } => {
+            let n = crate::sweep::merge(folders, out)?;
+            let records = crate::sweep::read_records(&out.join("results.jsonl"))?;
+            crate::sweep::write_summary(out, &records)?;
+            if !quiet {
+                say!("merged {n} runs into {}", out.display());
+            }
+            Ok(())
+        }
     }
+}
+
+fn sweep_command(args: &SweepArgs, quiet: bool) -> Result<()> {
+    use crate::sweep::{parse_sample, parse_set, parse_shard, run_sweep, SweepOptions, SweepPlan};
+    let grid = args
+        .set
+        .iter()
+        .map(|s| parse_set(s))
+        .collect::<Result<Vec<_>>>()?;
+    let samples = args
+        .sample
+        .iter()
+        .map(|s| parse_sample(s))
+        .collect::<Result<Vec<_>>>()?;
+    let shard = args
+        .shard
+        .as_deref()
+        .map(parse_shard)
+        .transpose()?
+        .unwrap_or((0, 1));
+    let plan = SweepPlan::new(&args.files, grid, samples, args.samples, args.seed)?;
+    let options = SweepOptions {
+        out: args.out.clone(),
+        resume: args.resume,
+        shard,
+        threads: args.threads,
+        quiet,
+    };
+    let outcome = run_sweep(&plan, &options)?;
+    let records = crate::sweep::read_records(&args.out.join("results.jsonl"))?;
+    let files = crate::sweep::write_summary(&args.out, &records)?;
+    if !quiet {
+        say!(
+            "{} runs planned, {} already done, {} run now, {} not ok; results in {}",
+            outcome.planned,
+            outcome.skipped,
+            outcome.ran,
+            outcome.not_ok,
+            args.out.display()
+        );
+        for f in files {
+            say!("  {}", f.display());
+        }
+    }
+    Ok(())
+}
+
+fn certify_command(
+    files: &[PathBuf],
+    options: &crate::certify::CertifyOptions,
+    json_out: bool,
+    quiet: bool,
+) -> Result<()> {
+    options.validate()?;
+    let loaded = load_all(files)?;
+    let mut certificates = Vec::new();
+    for l in &loaded {
+        let simulates = options.simulate && l.scenario.controller.typetag_name() == "ismh_fjr";
+        if !quiet && !json_out && simulates {
+            eprintln!("certifying {} (simulating)", l.path.display());
+        }
+        certificates.push(crate::certify::certify(l, options)?);
+    }
+    if json_out {
+        say!(
+            "{}",
+            serde_json::to_string_pretty(&json!({ "certificates": certificates }))
+                .unwrap_or_default()
+        );
+    } else if !quiet {
+        for (i, c) in certificates.iter().enumerate() {
+            if i > 0 {
+                say!();
+            }
+            say!("{}", crate::certify::render_text(c).trim_end());
+        }
+    }
+    Ok(())
 }
 
 /// A progress bar that appears only on a terminal and only once a run has taken a

@@ -9,6 +9,7 @@
 )]
 
 pub mod builtin;
+pub mod certify;
 pub mod cli;
 pub mod dynrun;
 pub mod error;
@@ -20,6 +21,7 @@ pub mod plot;
 pub mod registry;
 pub mod report;
 pub mod scenario;
+pub mod sweep;
 
 pub use error::{CliError, Result};
 pub use ismh;

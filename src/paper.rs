@@ -162,6 +162,7 @@ where
         actuator,
         command_name: "voltage".into(),
         output_weight: settings.output_weight,
+        state_bound: None,
     };
     let plant = FlexibleJointRobot::paper();
     let x0 = SVector::<f64, 4>::zeros();

@@ -1,13 +1,15 @@
 //! `ismh reproduce`: the paper's simulation study from the embedded scenario files —
 //! Figures 3–7, the metrics of both controllers in both simulations, the Figure 7
-//! before/after split, and a section that checks the paper's claims (spec §8) and shows
-//! what errata E1, E2 and E8 change, all from the numbers of this run.
+//! before/after split, a section that checks the paper's claims (spec §8) and shows
+//! what errata E1, E2 and E8 change, and the H∞ certificate with the L2 gains three ways
+//! ([`crate::certify`]), all from the numbers of this run.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde_json::{Map, Value};
 
+use crate::certify::{certify, markdown_section, CertifyOptions, ScenarioCertificate};
 use crate::cli::{run_loaded, write_run};
 use crate::dynrun::DynRun;
 use crate::figures::{write_overlay, Labelled, Quantity};
@@ -130,6 +132,19 @@ fn verdict(holds: bool) -> &'static str {
         "**holds**"
     } else {
         "**does not hold**"
+    }
+}
+
+/// Integration step of the certificate's simulations (RK4).
+const CERTIFY_STEP: f64 = 5e-5;
+
+/// Seven significant digits (the precision of the certificate specification's tables).
+fn sig7(v: f64) -> String {
+    if v.is_finite() && v != 0.0 {
+        let decimals = (6.0 - v.abs().log10().floor()).clamp(0.0, 12.0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v}")
     }
 }
 
@@ -511,17 +526,80 @@ pub fn reproduce(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<PathBu
         g(metric(lit, "sup_abs_s")),
         g(metric(g15, "sup_abs_s")),
     );
-    let _ = writeln!(
-        md,
+    // The H∞ certificate and the L2 gains three ways, for both paper gain sets. RK4 at
+    // 5·10⁻⁵ s instead of the scenarios' 10⁻⁵ s keeps `reproduce` fast: h|λ_max| = 0.31
+    // is well inside RK4's stability interval, and the sign law's O(hΓ/J) chattering
+    // moves the peak-sine γ̂ of the table by < 0.05 % (small-signal runs by a few %);
+    // with --horizon (a quick look) the simulations are skipped.
+    let options = CertifyOptions {
+        step: Some(CERTIFY_STEP),
+        simulate: horizon.is_none(),
+        ..CertifyOptions::default()
+    };
+    let mut certificates = Vec::new();
+    for (key, label) in [("sim1_ismh", "set 1 [67]"), ("sim2_ismh", "set 2 [68]")] {
+        let Some(r) = by(key) else {
+            return Err(CliError::Usage("a report run is missing".into()));
+        };
+        if !quiet {
+            eprintln!("certifying {key}");
+        }
+        certificates.push((label, certify(&r.loaded, &options)?));
+    }
+    let e8_numbers = |i: usize| {
+        certificates
+            .get(i)
+            .and_then(|(_, c)| c.hinf.as_ref())
+            .map(|h| (h.e8.exact, h.e8.nominal, h.e8.empirical_peak))
+    };
+    let mut e8 = format!(
         "**E8 — the H∞ term cannot attenuate w_u in this example.** The rotor errors are not \
          driven by w_u and u0 uses only them, so with ideal sliding the gain from w_u to z = \
          (u0, ρx) is set by k_pc, k_dc alone. Empirically (simulation 1 gains, w_m = 0, q_d = 0, \
          ρ = 1, from rest, nominal derivative model, w_u = sin t): γ̂ = {} with the H∞ term and {} \
-         without it. What u0 does is stiffen the rotor loop, which rejects the matched square \
-         wave when Γ is below W_m (Figure 7).\n",
+         without it.",
         g(metric(e8on, "l2_gain")),
         g(metric(e8off, "l2_gain")),
     );
+    if let (Some((ex1, no1, emp1)), Some((ex2, no2, _))) = (e8_numbers(0), e8_numbers(1)) {
+        let _ = write!(
+            e8,
+            " The true H∞ norm of the closed loop on the sliding manifold (next section) \
+             makes this exact: with exact derivatives it is {} with u0 and {} without for \
+             set 1 ({} and {} for set 2) — identical, as the closed form predicts. With the \
+             nominal derivatives the realisable controller uses, w_u also enters the x3 \
+             equation and u0 does change the gain, a little and not always for the better: \
+             {} with u0 against {} without (set 1), {} against {} (set 2).",
+            sig7(ex1[0]),
+            sig7(ex1[1]),
+            sig7(ex2[0]),
+            sig7(ex2[1]),
+            sig7(no1[0]),
+            sig7(no1[1]),
+            sig7(no2[0]),
+            sig7(no2[1]),
+        );
+        if let Some([a, b]) = emp1 {
+            let _ = write!(
+                e8,
+                " Simulated with a sine at the peak frequency, the steady-state γ̂ is {} with \
+                 u0 and {} without (set 1), matching those norms.",
+                sig7(a),
+                sig7(b)
+            );
+        }
+    }
+    let _ = writeln!(
+        md,
+        "{e8} What u0 does is stiffen the rotor loop, which rejects the matched square \
+         wave when Γ is below W_m (Figure 7).\n"
+    );
+    let refs: Vec<(&str, &ScenarioCertificate)> =
+        certificates.iter().map(|(l, c)| (*l, c)).collect();
+    let _ = writeln!(md, "{}", markdown_section(&refs));
+    if horizon.is_some() {
+        let _ = writeln!(md, "(Empirical γ̂ not simulated: `--horizon` was given.)\n");
+    }
     let report = out.join("report.md");
     std::fs::write(&report, md).map_err(|source| CliError::Io {
         action: "cannot write",

@@ -52,10 +52,14 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynrun::{DynRun, MetricNaming};
 use crate::registry::{
-    ControllerPlugin, Dims, DisturbanceBounds, IntegratorPlugin, PlantPlugin, ReferencePlugin,
-    RunSetup, SignalPlugin,
+    BuiltinIntegrator, ControllerPlugin, Dims, DisturbanceBounds, IntegratorPlugin, PlantPlugin,
+    ReferencePlugin, RunSetup, SignalPlugin,
 };
 use crate::{CliError, Result};
+
+/// The most steps a fixed-step scenario may take (a guard against a step of 10⁻³⁰⁰ making
+/// a run that never ends).
+pub const MAX_FIXED_STEPS: f64 = 1e10;
 
 /// Free-form description of a scenario.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -103,6 +107,9 @@ pub struct SimulationConfig {
     /// Initial plant state (default zero).
     #[serde(default)]
     pub initial_state: Vec<f64>,
+    /// Stop the run (keeping what was simulated) when some |xᵢ| exceeds this.
+    #[serde(default)]
+    pub state_bound: Option<f64>,
 }
 
 fn command() -> String {
@@ -371,6 +378,7 @@ impl Scenario {
             actuator: self.actuator.actuator()?,
             command_name: self.actuator.name.clone(),
             output_weight: s.output_weight,
+            state_bound: s.state_bound,
         })
     }
 
@@ -403,6 +411,25 @@ impl Scenario {
         self.plant.validate()?;
         self.controller.validate()?;
         self.integrator.validate()?;
+        let fixed_step = match self.integrator.builtin() {
+            BuiltinIntegrator::Euler(i) => Some(i.step),
+            BuiltinIntegrator::Rk4(i) => Some(i.step),
+            BuiltinIntegrator::Dp5(i) => Some(i.step),
+            BuiltinIntegrator::Dopri5(_) => None,
+        };
+        if let Some(step) = fixed_step {
+            let steps = (options.end - options.start) / step;
+            if steps > MAX_FIXED_STEPS {
+                return Err(Error::invalid(
+                    "integrator.step",
+                    step,
+                    format!(
+                        "large enough for at most {MAX_FIXED_STEPS:e} steps over the run \
+                         ({steps:.3e} requested): raise it or shorten the run"
+                    ),
+                ));
+            }
+        }
         let dims = self.plant.dims();
         let wanted = self.controller.dims();
         if dims != wanted {
@@ -573,28 +600,76 @@ fn diagnose_types(text: &str, format: Format) -> Option<String> {
     (!hints.is_empty()).then(|| hints.join("\n"))
 }
 
-/// Sets `a.b.c = value` in a TOML table, creating intermediate tables.
+/// Sets `a.b.c = value` in a TOML table, creating intermediate tables; a numeric part
+/// indexes a list (`disturbances.unmatched.0.amplitude`).
 ///
 /// # Errors
-/// A message when an intermediate key holds a non-table value.
+/// A message when a part names into a value that is neither table nor list, or an index
+/// is past the end of a list.
 pub fn set_dotted(
     table: &mut toml::Table,
     key: &str,
     value: toml::Value,
 ) -> std::result::Result<(), String> {
-    let mut parts: Vec<&str> = key.split('.').collect();
-    let last = parts.pop().unwrap_or(key);
-    let mut current = table;
-    for part in parts {
-        let entry = current
-            .entry(part.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        current = entry
-            .as_table_mut()
-            .ok_or_else(|| format!("cannot set `{key}`: `{part}` is not a table"))?;
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(format!("cannot set `{key}`: empty part in the key"));
     }
-    current.insert(last.to_string(), value);
-    Ok(())
+    let (last, init) = parts
+        .split_last()
+        .ok_or_else(|| format!("cannot set `{key}`: empty key"))?;
+    fn child<'a>(
+        v: &'a mut toml::Value,
+        part: &str,
+        key: &str,
+    ) -> std::result::Result<&'a mut toml::Value, String> {
+        match v {
+            toml::Value::Table(t) => Ok(t
+                .entry(part.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))),
+            toml::Value::Array(a) => {
+                let i: usize = part.parse().map_err(|_| {
+                    format!("cannot set `{key}`: `{part}` indexes a list, use a number")
+                })?;
+                let n = a.len();
+                a.get_mut(i).ok_or_else(|| {
+                    format!("cannot set `{key}`: index {i} is past the end of a list of {n}")
+                })
+            }
+            _ => Err(format!(
+                "cannot set `{key}`: `{part}` is inside a value that is not a table"
+            )),
+        }
+    }
+    let mut root = toml::Value::Table(std::mem::take(table));
+    let result = (|| {
+        let mut node = &mut root;
+        for part in init {
+            node = child(node, part, key)?;
+        }
+        match node {
+            toml::Value::Table(t) => {
+                t.insert(last.to_string(), value);
+                Ok(())
+            }
+            toml::Value::Array(a) => {
+                let i: usize = last.parse().map_err(|_| {
+                    format!("cannot set `{key}`: `{last}` indexes a list, use a number")
+                })?;
+                let n = a.len();
+                let slot = a.get_mut(i).ok_or_else(|| {
+                    format!("cannot set `{key}`: index {i} is past the end of a list of {n}")
+                })?;
+                *slot = value;
+                Ok(())
+            }
+            _ => Err(format!("cannot set `{key}`: its parent is not a table")),
+        }
+    })();
+    if let toml::Value::Table(t) = root {
+        *table = t;
+    }
+    result
 }
 
 /// A scenario with the file it came from.

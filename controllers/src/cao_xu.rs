@@ -122,6 +122,27 @@ impl<T: Scalar> CaoXuFjrParams<T> {
         for (i, d) in self.surface.iter().enumerate() {
             finite(&format!("controller.surface[{i}]"), f(*d))?;
         }
+        SwitchingLaw::<T, 1>::new(self.switching_gain, self.switching).map_err(|e| match e {
+            ismh::Error::InvalidParameter {
+                name,
+                value,
+                expected,
+            } => ismh::Error::InvalidParameter {
+                name: if name.starts_with("switching.gain") {
+                    "controller.switching_gain".to_string()
+                } else {
+                    name.replace("switching.", "controller.switching.")
+                },
+                value,
+                expected,
+            },
+            other => other,
+        })?;
+        IntegralSlidingSurface::new(RowVector4::from_row_slice(&self.surface)).db_inverse(
+            &self.error_system(),
+            &SVector::zeros(),
+            T::zero(),
+        )?;
         Ok(())
     }
 

@@ -67,6 +67,34 @@ pub enum Error {
         /// Extra context (e.g. the last finite state), starting with `", "` when present.
         detail: String,
     },
+    /// A state component left the bound set for the run.
+    #[error(
+        "state bound exceeded at t = {t}: |{what}| = {value} > {bound}, state = {state}; the \
+         closed loop is leaving its intended region — check the gains, or raise \
+         simulation.state_bound"
+    )]
+    BoundExceeded {
+        /// Simulation time.
+        t: f64,
+        /// The component's name.
+        what: String,
+        /// Its value.
+        value: f64,
+        /// The bound.
+        bound: f64,
+        /// The whole plant state.
+        state: String,
+    },
+    /// The integrator stopped the run; the state where it happened is attached.
+    #[error("run stopped at t = {t} with plant state {state}: {cause}")]
+    Stopped {
+        /// Simulation time.
+        t: f64,
+        /// The plant state.
+        state: String,
+        /// The integrator's error.
+        cause: Box<Error>,
+    },
     /// A matrix that must be invertible is (numerically) singular.
     #[error("{what} is singular at t = {t}: {hint}")]
     Singular {

@@ -58,6 +58,9 @@ pub struct SimulationOptions<T> {
     pub command_name: String,
     /// Output weight ρ of the performance output z = (u0, ρ e) for the empirical L2 gain.
     pub output_weight: T,
+    /// Stop the run when some |xᵢ| of the plant state exceeds this (divergence guard).
+    #[serde(default)]
+    pub state_bound: Option<T>,
 }
 
 impl<T: Scalar> Default for SimulationOptions<T> {
@@ -70,6 +73,7 @@ impl<T: Scalar> Default for SimulationOptions<T> {
             actuator: Actuator::default(),
             command_name: "command".into(),
             output_weight: T::one(),
+            state_bound: None,
         }
     }
 }
@@ -114,6 +118,9 @@ impl<T: Scalar> SimulationOptions<T> {
             crate::error::require_positive("simulation.mode.period", f(period))?;
         }
         crate::error::require_non_negative("simulation.output_weight", f(self.output_weight))?;
+        if let Some(b) = self.state_bound {
+            crate::error::require_positive("simulation.state_bound", f(b))?;
+        }
         self.actuator.validate()
     }
 }
@@ -520,6 +527,8 @@ where
             ..
         } = self;
         let actuator = &options.actuator;
+        let bound = options.state_bound;
+        let names = |i: usize| plant.state_name(i);
         let mut rhs = |t: T, y: &Augmented<SVector<T, N>, C::State>| {
             let exo = exogenous(matched, unmatched, t);
             let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
@@ -541,7 +550,7 @@ where
             plant: self.initial_state,
             controller: state0,
         };
-        let first = checked(observe(t, &y))?;
+        let first = checked(observe(t, &y), bound, &names)?;
         rec.step(&first);
         rec.output_due(&first);
         let dense = integrator.has_dense_output();
@@ -551,14 +560,16 @@ where
             } else {
                 rec.next_output_time().min(options.end)
             };
-            integrator.step(&mut workspace, &mut rhs, &mut t, &mut y, target, stats)?;
-            let now = checked(observe(t, &y))?;
+            integrator
+                .step(&mut workspace, &mut rhs, &mut t, &mut y, target, stats)
+                .map_err(|e| stopped(e, t, &y.plant))?;
+            let now = checked(observe(t, &y), bound, &names)?;
             rec.step(&now);
             if dense {
                 while rec.next_output_time() < t {
                     let tk = rec.next_output_time();
                     match integrator.interpolate(&workspace, tk) {
-                        Some(yk) => rec.output_due(&checked(observe(tk, &yk))?),
+                        Some(yk) => rec.output_due(&checked(observe(tk, &yk), bound, &names)?),
                         None => break,
                     }
                 }
@@ -585,6 +596,8 @@ where
             ..
         } = self;
         let actuator = &options.actuator;
+        let bound = options.state_bound;
+        let names = |i: usize| plant.state_name(i);
         let mut workspace = integrator.workspace::<SVector<T, N>>()?;
         let dense = integrator.has_dense_output();
         let (t0, end) = (options.start, options.end);
@@ -596,7 +609,7 @@ where
             let exo = exogenous(matched, unmatched, t);
             let (held, rate) = controller.evaluate(t, &x, &state, &exo);
             let (input, command) = actuator.apply(&held.input);
-            let now = checked(sample(t, &x, &held, input, command, &exo))?;
+            let now = checked(sample(t, &x, &held, input, command, &exo), bound, &names)?;
             // At k > 0 this repeats the instant t with the new command: the jump counts
             // in the command variation, nothing in the integrals.
             rec.step(&now);
@@ -632,14 +645,16 @@ where
                 } else {
                     rec.next_output_time().min(next_sample)
                 };
-                integrator.step(&mut workspace, &mut rhs, &mut t, &mut x, target, stats)?;
-                let now = checked(observe(t, &x))?;
+                integrator
+                    .step(&mut workspace, &mut rhs, &mut t, &mut x, target, stats)
+                    .map_err(|e| stopped(e, t, &x))?;
+                let now = checked(observe(t, &x), bound, &names)?;
                 rec.step(&now);
                 if dense {
                     while rec.next_output_time() < t {
                         let tk = rec.next_output_time();
                         match integrator.interpolate(&workspace, tk) {
-                            Some(xk) => rec.output_due(&checked(observe(tk, &xk))?),
+                            Some(xk) => rec.output_due(&checked(observe(tk, &xk), bound, &names)?),
                             None => break,
                         }
                     }
@@ -654,7 +669,11 @@ where
         let exo = exogenous(matched, unmatched, t);
         let (out, _) = controller.evaluate(t, &x, &state, &exo);
         let (input, command) = actuator.apply(&out.input);
-        rec.output_due(&checked(sample(t, &x, &out, input, command, &exo))?);
+        rec.output_due(&checked(
+            sample(t, &x, &out, input, command, &exo),
+            bound,
+            &names,
+        )?);
         Ok(())
     }
 }
@@ -699,9 +718,36 @@ fn sample<T: Scalar, const N: usize, const M: usize, const P: usize>(
     }
 }
 
+fn state_text<T: Scalar, const N: usize>(x: &SVector<T, N>) -> String {
+    let v: Vec<f64> = x.iter().map(|v| to_f64(*v)).collect();
+    format!("{v:?}")
+}
+
+/// Attaches the plant state to an integrator's error.
+fn stopped<T: Scalar, const N: usize>(e: Error, t: T, x: &SVector<T, N>) -> Error {
+    Error::Stopped {
+        t: to_f64(t),
+        state: state_text(x),
+        cause: Box::new(e),
+    }
+}
+
 fn checked<T: Scalar, const N: usize, const M: usize, const P: usize>(
     s: Sample<T, N, M, P>,
+    bound: Option<T>,
+    names: &dyn Fn(usize) -> String,
 ) -> Result<Sample<T, N, M, P>> {
+    if let Some(b) = bound {
+        if let Some((i, v)) = s.state.iter().enumerate().find(|(_, v)| v.abs() > b) {
+            return Err(Error::BoundExceeded {
+                t: to_f64(s.t),
+                what: names(i),
+                value: to_f64(*v),
+                bound: to_f64(b),
+                state: state_text(&s.state),
+            });
+        }
+    }
     let finite = |v: &[T]| v.iter().all(|x| x.is_finite());
     let what = if !finite(s.state.as_slice()) {
         "plant state"
