@@ -135,6 +135,16 @@ fn verdict(holds: bool) -> &'static str {
     }
 }
 
+/// The verdict of a claim checked in both simulations.
+fn verdict2(sim1: bool, sim2: bool) -> &'static str {
+    match (sim1, sim2) {
+        (true, true) => "**holds**",
+        (true, false) => "**holds in simulation 1 only**",
+        (false, true) => "**holds in simulation 2 only**",
+        (false, false) => "**does not hold**",
+    }
+}
+
 /// Integration step of the certificate's simulations (RK4).
 const CERTIFY_STEP: f64 = 5e-5;
 
@@ -445,9 +455,21 @@ pub fn reproduce(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<PathBu
     let (o1i, o1c, o2i, o2c) = (osc(s1i), osc(s1c), osc(s2i), osc(s2c));
     let _ = writeln!(
         md,
-        "| Cao–Xu more oscillatory (total variation of x3 per second) | iSMH {} vs Cao–Xu {} rad/s | {} vs {} | {} |",
+        "| Cao–Xu more oscillatory: joint error (total variation of x3 per second) | iSMH {} vs Cao–Xu {} rad/s | {} vs {} | {} |",
         g(o1i), g(o1c), g(o2i), g(o2c),
-        verdict(o1c > o1i && o2c > o2i)
+        verdict2(o1c > o1i, o2c > o2i)
+    );
+    let (c1i, c1c, c2i, c2c) = (
+        metric(s1i, "tv_voltage_per_s"),
+        metric(s1c, "tv_voltage_per_s"),
+        metric(s2i, "tv_voltage_per_s"),
+        metric(s2c, "tv_voltage_per_s"),
+    );
+    let _ = writeln!(
+        md,
+        "| Cao–Xu more oscillatory: control (chattering index, total variation of v per second) | iSMH {} vs Cao–Xu {} V/s | {} vs {} | {} |",
+        g(c1i), g(c1c), g(c2i), g(c2c),
+        verdict2(c1c > c1i, c2c > c2i)
     );
     let (sl1i, sl1c, sl2i, sl2c) = (
         metric(s1i, "sup_abs_s"),
@@ -459,7 +481,7 @@ pub fn reproduce(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<PathBu
         md,
         "| iSMH closer to the ideal sliding mode (sup abs s vs sup abs σ) | {} vs {} | {} vs {} | {} (erratum E2) |",
         g(sl1i), g(sl1c), g(sl2i), g(sl2c),
-        verdict(sl1i < sl1c && sl2i < sl2c)
+        verdict2(sl1i < sl1c, sl2i < sl2c)
     );
     let (e1i, e1c, e2i, e2c) = (
         metric(s1i, "energy_v2"),
@@ -480,7 +502,7 @@ pub fn reproduce(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<PathBu
         g(e1c),
         g(e2i),
         g(e2c),
-        verdict(e1i < e1c && e2i < e2c)
+        verdict2(e1i < e1c, e2i < e2c)
     );
     let _ = writeln!(
         md,
@@ -489,7 +511,7 @@ pub fn reproduce(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<PathBu
         g(p1c),
         g(p2i),
         g(p2c),
-        verdict(p1i < p1c && p2i < p2c)
+        verdict2(p1i < p1c, p2i < p2c)
     );
     let (_, _, tv_on) = window(f7, "x3", split, 2.0 * split + 1e-9);
     let (_, _, tv_off) = window(f7n, "x3", split, 2.0 * split + 1e-9);
