@@ -54,13 +54,18 @@
 )]
 
 pub mod actuator;
+pub mod channels;
 pub mod condition;
 pub mod controller;
 pub mod error;
 pub mod hinf;
 pub mod integrator;
 pub mod linear;
+pub mod linearize;
 pub mod metrics;
+pub mod periodic;
+pub mod region;
+pub mod riccati;
 pub mod scalar;
 pub mod signal;
 pub mod simulator;
@@ -71,6 +76,7 @@ pub mod system;
 pub mod verify;
 
 pub use actuator::Actuator;
+pub use channels::{ChannelSplit, PhysicalPlant, SplitChannels};
 pub use condition::Condition;
 pub use controller::{ControlOutput, Controller, Exogenous};
 pub use error::{Error, Result};
@@ -79,7 +85,10 @@ pub use hinf::{
     StorageFunction, WeightedStateOutput, ZeroFeedback,
 };
 pub use integrator::{integrate, Integrator, StepStats};
+pub use linearize::{Linearizable, Linearization};
 pub use metrics::{ErrorMetrics, Metrics, MetricsAccumulator};
+pub use periodic::HarmonicQuadraticStorage;
+pub use riccati::{HinfRiccatiProblem, QuadraticPerformance};
 pub use scalar::{lit, sgn, to_f64, Scalar};
 pub use signal::{
     BoxedSignal, Constant, ConstantReference, Reference, Signal, SignalSum, Sine, SineReference,
