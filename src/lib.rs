@@ -9,6 +9,7 @@
 )]
 
 pub mod builtin;
+pub mod builtin_underactuated;
 pub mod certify;
 pub mod cli;
 pub mod dynrun;

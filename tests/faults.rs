@@ -71,7 +71,7 @@ fn the_step_limit_and_step_underflow_name_time_state_and_cause() {
         "{text}"
     );
     assert!(text.contains("step limit of 2000"), "{text}");
-    assert!(run.len() >= 1);
+    assert!(!run.is_empty());
 }
 
 #[test]

@@ -30,12 +30,16 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+pub mod arm;
 pub mod backstepping;
 pub mod cao_xu;
+pub mod cart_pole;
 pub mod certificate;
 mod conditions;
 pub mod ismh_fjr;
+pub mod regulator;
 pub mod sliding;
+pub mod varying;
 
 pub use backstepping::{
     Backstepping, BacksteppingGains, DerivativeModel, FjrErrorSystem, TrackingErrors,
@@ -44,3 +48,8 @@ pub use cao_xu::{CaoXuFjr, CaoXuFjrParams};
 pub use certificate::{CertificateTest, FjrCertificate, GammaSearch};
 pub use ismh_fjr::{IsmhFjr, IsmhFjrParams};
 pub use sliding::FjrSlidingController;
+
+pub use arm::{IsmhArm, IsmhArmParams};
+pub use cart_pole::{IsmhCartPole, IsmhCartPoleParams};
+pub use regulator::{IsmHinfRegulator, PreFeedbackSystem};
+pub use varying::{FjrVaryingController, IsmhFjrVaryingParams};

@@ -1,0 +1,333 @@
+//! A set-point regulator for any plant of spec §1, assembled from the core's generic
+//! parts only: a static pre-feedback, an [`IntegralSlidingSurface`] with a
+//! [`SwitchingLaw`], and a nonlinear H∞ feedback u0 = −½Bᵀ∇V from a storage function
+//! designed on the linearisation by [`ismh::riccati`].
+//!
+//! ```text
+//! e = x − x*                                      error about the set point x*
+//! u = u* − K e + u0 + u1                          u*: holding input, −K e: pre-feedback (e.g. PD)
+//! ė = f_K(e,t) + B(x,t)(u0 + u1 + w_m) + B⊥(x,t) w_u,   f_K = f(x* + e) + B(x* + e)(u* − K e)
+//! u0 = −½ B(x,t)ᵀ ∇V(e,t)                          spec [20]
+//! s = D(e − e(t0)) − ζ,  ζ̇ = D(f_K + B u0),  u1 = −Γ φ((DB)ᵀ s)      spec [9], [10] (E1)
+//! ```
+//!
+//! The closed loop "plant + pre-feedback" in error coordinates is the
+//! [`PreFeedbackSystem`], an [`AffineSystem`] itself: the surface, the switching law, the
+//! H∞ feedback, the HJI residual and the verifier all act on it unchanged. Nothing here is
+//! specific to a plant; the cart–pole, the flexible-joint arm and any user plant use it.
+
+use ismh::linearize::Linearization;
+use ismh::region::{largest_certified_region, CertifiedRegion, RegionSearch};
+use ismh::riccati::{HinfRiccatiProblem, HinfRiccatiSolution, QuadraticPerformance};
+use ismh::verify::{Region, VerifyOptions};
+use ismh::{
+    AffineSystem, ControlOutput, Controller, Error, Exogenous, GainBounds, HInfController,
+    IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Result, Scalar, SlidingSurface,
+    SwitchingLaw,
+};
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// The plant with the pre-feedback u = u* − K e + v, in error coordinates e = x − x*:
+/// an [`AffineSystem`] with input v (module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PreFeedbackSystem<T: Scalar, S, const N: usize, const M: usize> {
+    /// The plant.
+    pub plant: S,
+    /// The set point x*.
+    pub setpoint: SVector<T, N>,
+    /// The holding input u*.
+    pub input_offset: SVector<T, M>,
+    /// The pre-feedback gain K (u = u* − K e + v).
+    pub gain: SMatrix<T, M, N>,
+}
+
+impl<T: Scalar, S, const N: usize, const M: usize> PreFeedbackSystem<T, S, N, M> {
+    /// The plant state x = x* + e.
+    #[inline]
+    pub fn state(&self, e: &SVector<T, N>) -> SVector<T, N> {
+        self.setpoint + e
+    }
+
+    /// The pre-feedback input u* − K e.
+    #[inline]
+    pub fn pre_feedback(&self, e: &SVector<T, N>) -> SVector<T, M> {
+        self.input_offset - self.gain * e
+    }
+}
+
+impl<T, S, const N: usize, const M: usize, const P: usize> AffineSystem<T, N, M, P>
+    for PreFeedbackSystem<T, S, N, M>
+where
+    T: Scalar,
+    S: AffineSystem<T, N, M, P>,
+{
+    #[inline]
+    fn drift(&self, e: &SVector<T, N>, t: T) -> SVector<T, N> {
+        let x = self.state(e);
+        self.plant.drift(&x, t) + self.plant.input_matrix(&x, t) * self.pre_feedback(e)
+    }
+
+    #[inline]
+    fn input_matrix(&self, e: &SVector<T, N>, t: T) -> SMatrix<T, N, M> {
+        self.plant.input_matrix(&self.state(e), t)
+    }
+
+    #[inline]
+    fn unmatched_matrix(&self, e: &SVector<T, N>, t: T) -> SMatrix<T, N, P> {
+        self.plant.unmatched_matrix(&self.state(e), t)
+    }
+
+    /// The plant's own right-hand side at x* + e with input u* − K e + v (so a plant that
+    /// applies its disturbances in its own way, like [`ismh::SplitChannels`], keeps it).
+    #[inline]
+    fn dynamics(
+        &self,
+        e: &SVector<T, N>,
+        t: T,
+        v: &SVector<T, M>,
+        w_m: &SVector<T, M>,
+        w_u: &SVector<T, P>,
+    ) -> SVector<T, N> {
+        let u = self.pre_feedback(e) + v;
+        self.plant.dynamics(&self.state(e), t, &u, w_m, w_u)
+    }
+
+    fn state_name(&self, i: usize) -> String {
+        format!("e_{}", self.plant.state_name(i))
+    }
+
+    fn input_name(&self, i: usize) -> String {
+        self.plant.input_name(i)
+    }
+}
+
+/// The ISM + H∞ regulator of the module docs, generic over the plant `S` and the
+/// nominal feedback `H` (usually [`NonlinearHInf`] with a Riccati storage).
+#[derive(Clone, Debug)]
+pub struct IsmHinfRegulator<T: Scalar, S, H, const N: usize, const M: usize> {
+    /// Name used in files and tables.
+    pub name: String,
+    /// The plant with its pre-feedback, in error coordinates.
+    pub system: PreFeedbackSystem<T, S, N, M>,
+    /// The integral sliding surface on the error system.
+    pub surface: IntegralSlidingSurface<T, N, M>,
+    /// The switching law u1.
+    pub switching: SwitchingLaw<T, M>,
+    /// The nominal feedback u0.
+    pub nominal: H,
+}
+
+impl<T, S, H, const N: usize, const M: usize> IsmHinfRegulator<T, S, H, N, M>
+where
+    T: Scalar,
+    H: HInfController<T, N, M>,
+{
+    /// The ISM gain bounds at the plant state x for bounds W_m, W_u on the matched and
+    /// unmatched disturbances of spec §1 ([`IntegralSlidingSurface::gain_bounds`] on
+    /// the error system).
+    ///
+    /// # Errors
+    /// [`Error::Singular`] when DB is singular at x.
+    pub fn gain_bounds<const P: usize>(
+        &self,
+        x: &SVector<T, N>,
+        t: T,
+        w_m_bound: T,
+        w_u_bound: T,
+    ) -> Result<GainBounds<T>>
+    where
+        S: AffineSystem<T, N, M, P>,
+    {
+        let e = x - self.system.setpoint;
+        self.surface
+            .gain_bounds(&self.system, &e, t, w_m_bound, w_u_bound)
+    }
+}
+
+impl<T, S, H, const N: usize, const M: usize, const P: usize> Controller<T, N, M, P>
+    for IsmHinfRegulator<T, S, H, N, M>
+where
+    T: Scalar,
+    S: AffineSystem<T, N, M, P>,
+    H: HInfController<T, N, M>,
+{
+    type State = SVector<T, M>;
+
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn start(&mut self, _t0: T, x0: &SVector<T, N>, _exo: &Exogenous<T, M, P>) -> Self::State {
+        let e0 = x0 - self.system.setpoint;
+        self.surface.start(&e0);
+        SVector::zeros()
+    }
+
+    #[inline]
+    fn evaluate(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        integral: &Self::State,
+        _exo: &Exogenous<T, M, P>,
+    ) -> (ControlOutput<T, N, M>, Self::State) {
+        let e = x - self.system.setpoint;
+        let u0: SVector<T, M> = self.nominal.control(&self.system, &e, t);
+        let s = self.surface.value(&e, integral);
+        let xi = self.surface.switching_direction(&self.system, &e, t, &s);
+        let u1 = self.switching.apply(&xi, &s);
+        let rate = self.surface.integral_rate(&self.system, &e, t, &u0);
+        (
+            ControlOutput {
+                input: self.system.pre_feedback(&e) + u0 + u1,
+                nominal: u0,
+                switching: u1,
+                sliding: s,
+                error: e,
+                reference: self.system.setpoint[0],
+            },
+            rate,
+        )
+    }
+
+    fn reference_name(&self) -> String {
+        "setpoint".into()
+    }
+}
+
+/// The H∞ weights of a Riccati design: ‖h1‖² = eᵀ W e, F(e) = eᵀ F e, and the extra
+/// margin δ designed in (the ARE uses F + δI, the certificate F), at level γ.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HinfWeights<const N: usize> {
+    /// W = CᵀC.
+    pub output_weight: SMatrix<f64, N, N>,
+    /// F.
+    pub penalty: SMatrix<f64, N, N>,
+    /// δ ≥ 0.
+    pub margin: f64,
+    /// γ > 0.
+    pub gamma: f64,
+}
+
+/// A regulator's H∞ design on the linearisation of its error system at e = 0.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RegulatorDesign<const N: usize, const M: usize, const P: usize> {
+    /// The error system's linearisation: A = A_plant − B K.
+    pub linearization: Linearization<f64, N, M, P>,
+    /// g1 = [I − B(DB)⁻¹D] B⊥ at e = 0.
+    pub g1: SMatrix<f64, N, P>,
+    /// The Riccati problem (with the margin in the penalty).
+    pub problem: HinfRiccatiProblem<N, M, P>,
+    /// Its solution at γ.
+    pub solution: HinfRiccatiSolution<N, M, P>,
+    /// The performance data of the certificate (without the margin).
+    pub performance: QuadraticPerformance<f64, N>,
+}
+
+/// Designs the quadratic storage for a regulator: linearises the pre-feedback error
+/// system from the plant's linearisation at (x*, u*) (A_e = A − B K; analytic or
+/// numerical, the caller's choice), projects the unmatched channel with the surface D,
+/// and solves the H∞ ARE with penalty F + δI.
+///
+/// # Errors
+/// A plant linearisation at another point than (x*, u*), DB singular, invalid weights,
+/// and the failures of [`HinfRiccatiProblem::solve`] (γ below γ*: `hinf.gamma`).
+pub fn design_storage<S, const N: usize, const M: usize, const P: usize>(
+    system: &PreFeedbackSystem<f64, S, N, M>,
+    plant_linearization: &Linearization<f64, N, M, P>,
+    surface: &IntegralSlidingSurface<f64, N, M>,
+    weights: &HinfWeights<N>,
+) -> Result<RegulatorDesign<N, M, P>>
+where
+    S: AffineSystem<f64, N, M, P>,
+{
+    let at = &plant_linearization;
+    let off = (at.state - system.setpoint).amax() + (at.input - system.input_offset).amax();
+    if off > 1e-12 * (1.0 + system.setpoint.amax() + system.input_offset.amax()) {
+        return Err(Error::Config(
+            "the plant linearisation must be taken at the set point and holding input of \
+             the regulator"
+                .into(),
+        ));
+    }
+    ismh::error::require_non_negative("hinf.margin", weights.margin)?;
+    let t = at.t;
+    let zero = SVector::<f64, N>::zeros();
+    let g1 = surface.reduced_disturbance_matrix(system, &zero, t)?;
+    let linearization = Linearization {
+        state: zero,
+        input: SVector::zeros(),
+        t,
+        a: at.a - at.b * system.gain,
+        b: at.b,
+        b_perp: at.b_perp,
+        equilibrium_residual: at.equilibrium_residual,
+    };
+    let problem = HinfRiccatiProblem::new(
+        linearization.a,
+        linearization.b,
+        g1,
+        weights.output_weight,
+        weights.penalty + SMatrix::<f64, N, N>::identity() * weights.margin,
+    )?;
+    let solution = problem.solve(weights.gamma)?;
+    Ok(RegulatorDesign {
+        linearization,
+        g1,
+        problem,
+        solution,
+        performance: QuadraticPerformance {
+            output_weight: weights.output_weight,
+            penalty: weights.penalty,
+        },
+    })
+}
+
+/// The HJI certificate of a regulator built on a Riccati storage: the error system, the
+/// surface (for g1(e,t)), V and γ, and the performance data without the margin.
+#[derive(Clone, Debug)]
+pub struct RegulatorCertificate<S, const N: usize, const M: usize> {
+    /// The error system.
+    pub system: PreFeedbackSystem<f64, S, N, M>,
+    /// The surface, for g1(e, t) = [I − B(DB)⁻¹D] B⊥ at each point.
+    pub surface: IntegralSlidingSurface<f64, N, M>,
+    /// The storage and γ.
+    pub hinf: NonlinearHInf<f64, QuadraticStorage<f64, N>>,
+    /// ‖h1‖² and F.
+    pub performance: QuadraticPerformance<f64, N>,
+}
+
+impl<S, const N: usize, const M: usize> RegulatorCertificate<S, N, M> {
+    /// The largest scaling of `base` (a region of errors e around 0) on which the HJI
+    /// inequality H ≤ 0 holds for the nonlinear error system, by bisection
+    /// ([`largest_certified_region`]).
+    ///
+    /// # Errors
+    /// The errors of [`largest_certified_region`] (H non-finite where DB is singular).
+    pub fn certified_region<const P: usize>(
+        &self,
+        base: &Region<f64, N>,
+        options: &VerifyOptions,
+        search: &RegionSearch,
+    ) -> Result<CertifiedRegion<f64, N>>
+    where
+        S: AffineSystem<f64, N, M, P>,
+    {
+        let g1 = |e: &SVector<f64, N>, t: f64| -> SMatrix<f64, N, P> {
+            self.surface
+                .reduced_disturbance_matrix(&self.system, e, t)
+                .unwrap_or_else(|_| SMatrix::repeat(f64::NAN))
+        };
+        largest_certified_region(
+            &self.system,
+            &g1,
+            &self.hinf,
+            &self.performance,
+            base,
+            (0.0, 0.0),
+            options,
+            search,
+        )
+    }
+}

@@ -1,0 +1,219 @@
+//! Plugins for the underactuated plants beyond the one-link FJR, and their controllers:
+//!
+//! | role | `type` | what |
+//! |---|---|---|
+//! | plant | `cart_pole` | [`CartPole`] with split channels (4 states, force, pole torque) |
+//! | plant | `flexible_arm2` | [`FlexibleArm2`] (8 states, 2 motor torques, 2 link torques) |
+//! | plant | `flexible_joint_varying_stiffness` | [`FlexibleJointVaryingStiffness`] |
+//! | controller | `ismh_cart_pole` | [`IsmhCartPoleParams`]: ISM + Riccati H∞ about the upright |
+//! | controller | `ismh_arm2` | [`IsmhArmParams`]`<2, 8>`: ISM + Riccati H∞ about a set point |
+//! | controller | `ismh_fjr_varying` | [`IsmhFjrVaryingParams`]: iSMH with the periodic storage |
+//!
+//! Same patterns as [`crate::builtin`]: each plugin is its parameter type tagged with
+//! `typetag`, builds the statically typed object and runs it through
+//! [`simulate_static`].
+
+use std::any::Any;
+
+use ismh::{Condition, Error, Reference, Result};
+use ismh_controllers::{IsmhArmParams, IsmhCartPoleParams, IsmhFjrVaryingParams};
+use ismh_plants::{CartPole, FlexibleArm2, FlexibleJointVaryingStiffness};
+
+use crate::dynrun::{simulate_static, DynRun};
+use crate::register_plugin;
+use crate::registry::{
+    boxed_plant, ControllerPlugin, Dims, DisturbanceBounds, PlantPlugin, RunSetup,
+};
+
+const CART_POLE_DIMS: Dims = Dims {
+    states: 4,
+    inputs: 1,
+    unmatched: 1,
+};
+const ARM2_DIMS: Dims = Dims {
+    states: 8,
+    inputs: 2,
+    unmatched: 2,
+};
+const FJR_DIMS: Dims = Dims {
+    states: 4,
+    inputs: 1,
+    unmatched: 1,
+};
+
+fn units(names: &[&str], sliding: &str) -> (Vec<String>, String) {
+    (
+        names.iter().map(|s| s.to_string()).collect(),
+        sliding.to_string(),
+    )
+}
+
+// ---------------------------------------------------------------- plants
+
+#[typetag::serde(name = "cart_pole")]
+impl PlantPlugin for CartPole<f64> {
+    fn dims(&self) -> Dims {
+        CART_POLE_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        self.params.validate("plant")
+    }
+    fn build(&self) -> Result<Box<dyn Any + Send>> {
+        Ok(boxed_plant(CartPole::new(self.params)?.system()))
+    }
+}
+register_plugin!(
+    Plant,
+    "cart_pole",
+    "cart-pole: states (p, theta, p_dot, theta_dot), input force on the cart, matched cart \
+     force, pole torque split into matched part + orthogonal remainder",
+    CartPole::<f64>::classic()
+);
+
+#[typetag::serde(name = "flexible_arm2")]
+impl PlantPlugin for FlexibleArm2<f64> {
+    fn dims(&self) -> Dims {
+        ARM2_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        FlexibleArm2::validate(self, "plant")
+    }
+    fn build(&self) -> Result<Box<dyn Any + Send>> {
+        Ok(boxed_plant(FlexibleArm2::new(self.links, self.gravity)?))
+    }
+}
+register_plugin!(
+    Plant,
+    "flexible_arm2",
+    "two-link flexible-joint arm (Spong): states (q, q_dot, theta, theta_dot), 2 motor \
+     torques, 2 link-torque disturbances",
+    FlexibleArm2::<f64>::default_two_link()
+);
+
+#[typetag::serde(name = "flexible_joint_varying_stiffness")]
+impl PlantPlugin for FlexibleJointVaryingStiffness<f64> {
+    fn dims(&self) -> Dims {
+        FJR_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        self.params.validate("plant")
+    }
+    fn build(&self) -> Result<Box<dyn Any + Send>> {
+        Ok(boxed_plant(FlexibleJointVaryingStiffness::new(
+            self.params,
+        )?))
+    }
+}
+register_plugin!(
+    Plant,
+    "flexible_joint_varying_stiffness",
+    "one-link FJR with joint stiffness k(t) = k (1 + stiffness_amplitude sin(stiffness_frequency t))",
+    FlexibleJointVaryingStiffness {
+        params: ismh_plants::VaryingStiffnessParameters::<f64>::paper_with_variation()
+    }
+);
+
+// ---------------------------------------------------------------- controllers
+
+#[typetag::serde(name = "ismh_cart_pole")]
+impl ControllerPlugin for IsmhCartPoleParams {
+    fn dims(&self) -> Dims {
+        CART_POLE_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        IsmhCartPoleParams::validate(self)
+    }
+    fn units(&self) -> (Vec<String>, String) {
+        units(&["m", "rad", "m/s", "rad/s"], "")
+    }
+    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+        IsmhCartPoleParams::conditions(self, bounds.matched, bounds.unmatched)
+    }
+    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+        simulate_static(plant, self.build()?, setup)
+    }
+}
+register_plugin!(
+    Controller,
+    "ismh_cart_pole",
+    "ISM + nonlinear H-infinity regulator for the cart-pole about the upright (Riccati storage)",
+    IsmhCartPoleParams::default_design()
+);
+
+#[typetag::serde(name = "ismh_arm2")]
+impl ControllerPlugin for IsmhArmParams<2, 8> {
+    fn dims(&self) -> Dims {
+        ARM2_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        IsmhArmParams::validate(self)
+    }
+    fn units(&self) -> (Vec<String>, String) {
+        units(
+            &[
+                "rad", "rad", "rad/s", "rad/s", "rad", "rad", "rad/s", "rad/s",
+            ],
+            "rad/s",
+        )
+    }
+    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+        IsmhArmParams::conditions(self, bounds.matched, bounds.unmatched)
+    }
+    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+        simulate_static(plant, self.build()?, setup)
+    }
+}
+register_plugin!(
+    Controller,
+    "ismh_arm2",
+    "multi-input ISM + nonlinear H-infinity set-point controller for the two-link arm \
+     (motor PD + gravity compensation, Riccati storage)",
+    IsmhArmParams::<2, 8>::default_design()
+);
+
+fn reference_for(
+    setup: &RunSetup<'_>,
+    controller: &str,
+) -> Result<Box<dyn Reference<f64> + Send + Sync>> {
+    match setup.reference {
+        Some(r) => r.build(),
+        None => Err(Error::Config(format!(
+            "controller `{controller}` tracks a link reference: add a [reference] table \
+             (e.g. type = \"sine\", amplitude = 1.0, frequency = 3.0)"
+        ))),
+    }
+}
+
+#[typetag::serde(name = "ismh_fjr_varying")]
+impl ControllerPlugin for IsmhFjrVaryingParams {
+    fn dims(&self) -> Dims {
+        FJR_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        IsmhFjrVaryingParams::validate(self)
+    }
+    fn needs_reference(&self) -> bool {
+        true
+    }
+    fn units(&self) -> (Vec<String>, String) {
+        units(&["rad", "rad/s", "rad", "rad/s"], "rad/s")
+    }
+    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+        IsmhFjrVaryingParams::conditions(self, bounds.matched, bounds.unmatched)
+    }
+    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+        let reference = reference_for(&setup, "ismh_fjr_varying")?;
+        if self.time_varying_storage {
+            simulate_static(plant, self.build(reference)?, setup)
+        } else {
+            simulate_static(plant, self.build_frozen(reference)?, setup)
+        }
+    }
+}
+register_plugin!(
+    Controller,
+    "ismh_fjr_varying",
+    "iSMH tracking controller for the varying-stiffness FJR: backstepping with k(t), ISM, \
+     H-infinity from the periodic storage V = x'X(t)x",
+    IsmhFjrVaryingParams::default_design()
+);
