@@ -1,0 +1,495 @@
+//! The floor: the FJR iSMH closed loop of the paper's simulation 1 written by hand, with
+//! no framework types at all — plain `f64` arrays, constants, the same equations and the
+//! same classical RK4 — as the bound the framework's abstraction cost is measured against.
+//!
+//! Scenario (spec §4, §8): plant m = 1.0001, k = 100, J = 0.02, g = 9.81, zero initial
+//! state; reference q_d = sin 3t; w_m = square wave of amplitude 1 at 1 rad/s with
+//! MATLAB's phase, w_u = sin t; gains k_pc = 50, k_dc = 5, k_pf = 10, k_df = 1, β4 = 5,
+//! β6 = 100, Γ = 0.05; D = (0 0 0 1); the corrected sign law u1 = +Γ sgn(s) (written as
+//! the framework computes it, −Γ sgn((DB)ᵀ s) with DB = −1/J); θ̇_d, θ̈_d from the
+//! nominal model (w_u := 0); actuator v = τ/11.9, limit 10 V reported, not enforced.
+//!
+//! **The same work as the framework.** `ismh::Simulator::run_continuous` integrates the
+//! augmented state (q, q̇, θ, θ̇, ζ) — ζ the ISM integral — and after every accepted step
+//! evaluates the controller once more (`observe`) to feed the figures of merit of spec §9
+//! and checks every recorded quantity for finiteness; every `output_interval` it stores
+//! one sample. The floor does exactly that per step: 4 RK4 stages (4 controller + plant
+//! evaluations), one more controller evaluation at the step end, the finiteness check,
+//! the trapezoid updates of every figure of merit of `ismh::MetricsAccumulator` (RMS, max,
+//! IAE, ISE of all four errors, voltage energy, peak, time over 10 V, total variation,
+//! sup and RMS of s, ∫‖z‖², ∫w_u²), and one stored sample per output interval into a
+//! pre-allocated vector. What it does *not* do is what is pure abstraction: no generic
+//! matrices (the H∞ law, the surface and the plant are written out), the reference jet
+//! from one `sin_cos`, no `ẇ_u` (the nominal model never reads it), a step size fixed
+//! at `h` with `t = i·h` instead of the framework's "land exactly on each output time"
+//! logic, and all constants known at compile time.
+//!
+//! Arithmetic is written in the framework's order (including the zero entries it skips
+//! only where they cannot change a result), so the two trajectories agree to rounding;
+//! `tests/floor_agreement.rs` checks 1e-12.
+#![allow(dead_code)] // shared by a bench, a test and an example; each uses a part
+
+use std::f64::consts::PI;
+
+/// Link inertia coefficient m.
+pub const M: f64 = 1.0001;
+/// Joint stiffness k.
+pub const K: f64 = 100.0;
+/// Rotor inertia J.
+pub const J: f64 = 0.02;
+/// Gravity-torque coefficient g.
+pub const G: f64 = 9.81;
+/// Link proportional gain k_pc.
+pub const K_PC: f64 = 50.0;
+/// Link derivative gain k_dc.
+pub const K_DC: f64 = 5.0;
+/// Rotor proportional gain k_pf.
+pub const K_PF: f64 = 10.0;
+/// Rotor derivative gain k_df.
+pub const K_DF: f64 = 1.0;
+/// Storage coefficient β4.
+pub const BETA4: f64 = 5.0;
+/// Storage coefficient β6.
+pub const BETA6: f64 = 100.0;
+/// Switching gain Γ.
+pub const GAMMA: f64 = 0.05;
+/// Volts per N·m: 1/(k_m g_r) with k_m = 0.119, g_r = 100.
+pub const VOLTS_PER_NM: f64 = 1.0 / (0.119 * 100.0);
+/// Reported voltage limit.
+pub const LIMIT: f64 = 10.0;
+/// Output weight ρ of z = (u0, ρ x).
+pub const RHO: f64 = 1.0;
+
+/// One stored sample: the columns of the framework's trajectory.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sample {
+    /// Time.
+    pub t: f64,
+    /// Plant state (q, q̇, θ, θ̇).
+    pub state: [f64; 4],
+    /// q_d.
+    pub reference: f64,
+    /// (x1, x2, x3, x4).
+    pub error: [f64; 4],
+    /// s.
+    pub sliding: f64,
+    /// u0.
+    pub nominal: f64,
+    /// u1.
+    pub switching: f64,
+    /// τ.
+    pub input: f64,
+    /// v.
+    pub command: f64,
+    /// w_m.
+    pub matched: f64,
+    /// w_u.
+    pub unmatched: f64,
+}
+
+/// The figures of merit, as `ismh::Metrics` defines them.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FloorMetrics {
+    /// Length of the run.
+    pub duration: f64,
+    /// RMS of x1…x4.
+    pub rms: [f64; 4],
+    /// sup |x1|…|x4|.
+    pub max_abs: [f64; 4],
+    /// ∫|xᵢ| dt.
+    pub iae: [f64; 4],
+    /// ∫xᵢ² dt.
+    pub ise: [f64; 4],
+    /// sup |v|.
+    pub peak_command: f64,
+    /// ∫v² dt.
+    pub command_energy: f64,
+    /// Time with |v| > 10 V.
+    pub time_over_limit: f64,
+    /// TV(v)/T.
+    pub command_variation_per_s: f64,
+    /// sup |s|.
+    pub sup_abs_sliding: f64,
+    /// RMS of s.
+    pub rms_sliding: f64,
+    /// ∫‖z‖² dt.
+    pub output_energy: f64,
+    /// ∫w_u² dt.
+    pub disturbance_energy: f64,
+    /// (∫‖z‖²/∫w_u²)^½.
+    pub l2_gain: f64,
+}
+
+/// A finished floor run.
+#[derive(Clone, Debug)]
+pub struct FloorRun {
+    /// (q, q̇, θ, θ̇) at the end.
+    pub final_state: [f64; 4],
+    /// The ISM integral ζ at the end.
+    pub final_integral: f64,
+    /// The figures of merit.
+    pub metrics: FloorMetrics,
+    /// One sample per output interval (and the first and last instants).
+    pub outputs: Vec<Sample>,
+    /// Steps taken.
+    pub steps: u64,
+    /// Right-hand-side evaluations (4 per step).
+    pub rhs_evals: u64,
+}
+
+/// The controller's quantities at one instant.
+#[derive(Clone, Copy)]
+struct Control {
+    reference: f64,
+    x: [f64; 4],
+    s: f64,
+    u0: f64,
+    u1: f64,
+    tau: f64,
+    rate: f64,
+}
+
+/// The backstepping errors [32], [34] with the nominal derivative model, the H∞ law [50],
+/// the surface s = x4 − x4(t0) − ζ and the sign law, and the torque [31].
+#[inline(always)]
+fn control(t: f64, y: &[f64; 5], x4_start: f64) -> Control {
+    // Reference jet of sin 3t: (sin, 3 cos, −9 sin, −27 cos, 81 sin).
+    let (s3, c3) = (3.0 * t).sin_cos();
+    let (qd, qd1, qd2, qd3, qd4) = (s3, 3.0 * c3, -(9.0 * s3), -(27.0 * c3), 81.0 * s3);
+    let (q, q_dot, theta, theta_dot) = (y[0], y[1], y[2], y[3]);
+    let (sin_q, cos_q) = q.sin_cos();
+    let q_ddot = (-G * sin_q - K * (q - theta)) / M;
+    let q_dddot = (-G * cos_q * q_dot - K * (q_dot - theta_dot)) / M;
+    let x1 = qd - q;
+    let x2 = qd1 - q_dot;
+    let x2_dot = qd2 - q_ddot;
+    let x2_ddot = qd3 - q_dddot;
+    let theta_d = q + (G * sin_q + M * qd2 + K_PC * x1 + K_DC * x2) / K;
+    let theta_d_dot = q_dot + (G * cos_q * q_dot + M * qd3 + K_PC * x2 + K_DC * x2_dot) / K;
+    let theta_d_ddot = q_ddot
+        + (G * (cos_q * q_ddot - sin_q * q_dot * q_dot) + M * qd4 + K_PC * x2_dot + K_DC * x2_ddot)
+            / K;
+    let x3 = theta_d - theta;
+    let x4 = theta_d_dot - theta_dot;
+    // u0 = −½ Bᵀ P x with B = (0, 0, 0, −1/J), P's last row (0, 0, β6, β4).
+    let b4 = -1.0 / J;
+    let u0 = -(b4 * (BETA6 * x3 + BETA4 * x4)) * 0.5;
+    // s = D(x − x(t0)) − ζ, ξ = (DB)ᵀ s, u1 = −Γ sgn ξ.
+    let s = (x4 - x4_start) - y[4];
+    let xi = b4 * s;
+    let sgn = if xi > 0.0 {
+        1.0
+    } else if xi < 0.0 {
+        -1.0
+    } else {
+        0.0
+    };
+    let u1 = -(GAMMA * sgn);
+    let nominal_torque = K * (theta - q) + K_DF * x4 + K_PF * x3 + J * theta_d_ddot;
+    let tau = nominal_torque + u0 + u1;
+    // ζ̇ = D(f + B u0) of the error system.
+    let rate = -(K_PF * x3 + K_DF * x4) / J + b4 * u0;
+    Control {
+        reference: qd,
+        x: [x1, x2, x3, x4],
+        s,
+        u0,
+        u1,
+        tau,
+        rate,
+    }
+}
+
+/// The paper's w_m: MATLAB's square(t).
+#[inline(always)]
+fn square(t: f64) -> f64 {
+    let two_pi = 2.0 * PI;
+    let r = t - (t / two_pi).floor() * two_pi;
+    if r < PI {
+        1.0
+    } else {
+        -1.0
+    }
+}
+
+/// The closed-loop right-hand side on (q, q̇, θ, θ̇, ζ).
+#[inline(always)]
+fn rhs(t: f64, y: &[f64; 5], x4_start: f64) -> [f64; 5] {
+    let c = control(t, y, x4_start);
+    let (w_m, w_u) = (square(t), t.sin());
+    let (q, q_dot, theta, theta_dot) = (y[0], y[1], y[2], y[3]);
+    let spring = K * (q - theta);
+    [
+        q_dot,
+        (-G * q.sin() - spring) / M + (1.0 / M) * w_u,
+        theta_dot,
+        spring / J + (1.0 / J) * (c.tau + w_m),
+        c.rate,
+    ]
+}
+
+/// One controller evaluation (errors, u0, s, u1, τ and ζ̇) at (t, y) for a surface
+/// anchored at x4(t0) = `x4_start`: returns (τ, ζ̇, s).
+#[inline]
+pub fn controller_step(t: f64, y: &[f64; 5], x4_start: f64) -> (f64, f64, f64) {
+    let c = control(t, y, x4_start);
+    (c.tau, c.rate, c.s)
+}
+
+/// One closed-loop right-hand side on (q, q̇, θ, θ̇, ζ).
+#[inline]
+pub fn closed_loop_rhs(t: f64, y: &[f64; 5], x4_start: f64) -> [f64; 5] {
+    rhs(t, y, x4_start)
+}
+
+#[inline(always)]
+fn axpy(y: &[f64; 5], a: f64, x: &[f64; 5]) -> [f64; 5] {
+    [
+        y[0] + x[0] * a,
+        y[1] + x[1] * a,
+        y[2] + x[2] * a,
+        y[3] + x[3] * a,
+        y[4] + x[4] * a,
+    ]
+}
+
+/// What the metrics keep of the previous step.
+#[derive(Clone, Copy)]
+struct Point {
+    t: f64,
+    e: [f64; 4],
+    v: f64,
+    s_sq: f64,
+    z_sq: f64,
+    w_sq: f64,
+    v_sq: f64,
+    over: bool,
+}
+
+#[derive(Default)]
+struct Accumulator {
+    iae: [f64; 4],
+    ise: [f64; 4],
+    max_abs: [f64; 4],
+    peak: f64,
+    energy: f64,
+    time_over: f64,
+    variation: f64,
+    s_sq: f64,
+    s_sup: f64,
+    z: f64,
+    w: f64,
+}
+
+impl Accumulator {
+    #[inline(always)]
+    fn record(&mut self, prev: Option<&Point>, t: f64, c: &Control, v: f64, w_u: f64) -> Point {
+        let e = c.x;
+        let e_sq = ((e[0] * e[0] + e[1] * e[1]) + e[2] * e[2]) + e[3] * e[3];
+        let point = Point {
+            t,
+            e,
+            v,
+            s_sq: c.s * c.s,
+            z_sq: c.u0 * c.u0 + e_sq * (RHO * RHO),
+            w_sq: w_u * w_u,
+            v_sq: v * v,
+            over: v.abs() > LIMIT,
+        };
+        for (m, x) in self.max_abs.iter_mut().zip(e) {
+            *m = m.max(x.abs());
+        }
+        self.peak = self.peak.max(v.abs());
+        self.s_sup = self.s_sup.max(c.s.abs());
+        if let Some(p) = prev {
+            let dt = t - p.t;
+            let half = dt * 0.5;
+            for (i, (pe, x)) in p.e.iter().zip(e).enumerate() {
+                self.iae[i] += (pe.abs() + x.abs()) * half;
+                self.ise[i] += (pe * pe + x * x) * half;
+            }
+            self.energy += (p.v_sq + point.v_sq) * half;
+            self.s_sq += (p.s_sq + point.s_sq) * half;
+            self.z += (p.z_sq + point.z_sq) * half;
+            self.w += (p.w_sq + point.w_sq) * half;
+            self.time_over += match (p.over, point.over) {
+                (true, true) => dt,
+                (false, false) => 0.0,
+                _ => half,
+            };
+            self.variation += (v - p.v).abs();
+        }
+        point
+    }
+
+    fn finish(&self, duration: f64) -> FloorMetrics {
+        let per_s = |v: f64| if duration > 0.0 { v / duration } else { 0.0 };
+        FloorMetrics {
+            duration,
+            rms: self.ise.map(|v| per_s(v).sqrt()),
+            max_abs: self.max_abs,
+            iae: self.iae,
+            ise: self.ise,
+            peak_command: self.peak,
+            command_energy: self.energy,
+            time_over_limit: self.time_over,
+            command_variation_per_s: per_s(self.variation),
+            sup_abs_sliding: self.s_sup,
+            rms_sliding: per_s(self.s_sq).sqrt(),
+            output_energy: self.z,
+            disturbance_energy: self.w,
+            l2_gain: if self.w > 0.0 {
+                (self.z / self.w).sqrt()
+            } else {
+                f64::NAN
+            },
+        }
+    }
+}
+
+/// Observes the loop at (t, y): the step-end controller evaluation of the framework.
+#[inline(always)]
+fn observe(t: f64, y: &[f64; 5], x4_start: f64) -> (Control, f64, f64, f64, bool) {
+    let c = control(t, y, x4_start);
+    let v = c.tau * VOLTS_PER_NM;
+    let (w_m, w_u) = (square(t), t.sin());
+    let finite = y[..4].iter().all(|v| v.is_finite())
+        && c.tau.is_finite()
+        && v.is_finite()
+        && c.s.is_finite()
+        && c.x.iter().all(|v| v.is_finite());
+    (c, v, w_m, w_u, finite)
+}
+
+fn sample(t: f64, y: &[f64; 5], c: &Control, v: f64, w_m: f64, w_u: f64) -> Sample {
+    Sample {
+        t,
+        state: [y[0], y[1], y[2], y[3]],
+        reference: c.reference,
+        error: c.x,
+        sliding: c.s,
+        nominal: c.u0,
+        switching: c.u1,
+        input: c.tau,
+        command: v,
+        matched: w_m,
+        unmatched: w_u,
+    }
+}
+
+/// How the floor places its steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Grid {
+    /// `t_i = i·h` (the horizon should be a multiple of h): the cheapest, what a
+    /// hand-written loop does. The bound of the benchmarks.
+    Uniform,
+    /// The framework's fixed-step driver (`integrators/src/fixed.rs`): every step aims at
+    /// the next output time and, when the time left is a whole number n of steps,
+    /// takes (t_out − t)/n, so it lands exactly on each output time. Same time grid as
+    /// the framework to the last bit; costs two divisions and a rounding per step.
+    LandOnOutputs,
+}
+
+/// The step the framework's fixed-step driver takes from `t` towards `t_end`.
+#[inline(always)]
+fn framework_step(step: f64, t: f64, t_end: f64) -> (f64, f64) {
+    let remaining = t_end - t;
+    let ratio = remaining / step;
+    let whole = ratio.round();
+    let nearly_whole = whole >= 1.0 && (ratio - whole).abs() <= whole * 1e-6;
+    let steps_left = if nearly_whole { whole } else { ratio.ceil() };
+    if steps_left <= 1.0 || t + step >= t_end {
+        (remaining, t_end)
+    } else if nearly_whole {
+        let h = remaining / whole;
+        (h, t + h)
+    } else {
+        (step, t + step)
+    }
+}
+
+/// Runs the closed loop on [0, horizon] with RK4 of step `step` on the uniform grid (the
+/// horizon should be a multiple of the step), storing a sample every `output_interval`.
+///
+/// # Errors
+/// The time at which a recorded quantity stopped being finite.
+pub fn simulate(horizon: f64, step: f64, output_interval: f64) -> Result<FloorRun, f64> {
+    simulate_on(Grid::Uniform, horizon, step, output_interval)
+}
+
+/// [`simulate`] with a choice of time grid.
+///
+/// # Errors
+/// The time at which a recorded quantity stopped being finite.
+pub fn simulate_on(
+    grid: Grid,
+    horizon: f64,
+    step: f64,
+    output_interval: f64,
+) -> Result<FloorRun, f64> {
+    let n = match grid {
+        Grid::Uniform => (horizon / step).round().max(1.0) as u64,
+        Grid::LandOnOutputs => u64::MAX,
+    };
+    let n_outputs = (horizon / output_interval + 1e-9).floor() as usize + 2;
+    let mut outputs = Vec::with_capacity(n_outputs);
+    let mut y = [0.0_f64; 5];
+    // x(t0): the surface is anchored at the initial error (s(t0) = 0).
+    let x4_start = control(0.0, &y, 0.0).x[3];
+    let mut acc = Accumulator::default();
+    let (c, v, w_m, w_u, finite) = observe(0.0, &y, x4_start);
+    if !finite {
+        return Err(0.0);
+    }
+    let mut prev = acc.record(None, 0.0, &c, v, w_u);
+    outputs.push(sample(0.0, &y, &c, v, w_m, w_u));
+    let mut next_output: u64 = 1;
+    let mut t = 0.0;
+    let mut steps: u64 = 0;
+    for i in 0..n {
+        if t >= horizon {
+            break;
+        }
+        let (h, t_new) = match grid {
+            Grid::Uniform if i + 1 == n => (horizon - t, horizon),
+            Grid::Uniform => {
+                let t_new = (i + 1) as f64 * step;
+                (t_new - t, t_new)
+            }
+            Grid::LandOnOutputs => {
+                let target = (next_output as f64 * output_interval).min(horizon);
+                framework_step(step, t, target)
+            }
+        };
+        steps += 1;
+        let half = h * 0.5;
+        let t_mid = t + half;
+        let k1 = rhs(t, &y, x4_start);
+        let k2 = rhs(t_mid, &axpy(&y, half, &k1), x4_start);
+        let k3 = rhs(t_mid, &axpy(&y, half, &k2), x4_start);
+        let k4 = rhs(t_new, &axpy(&y, h, &k3), x4_start);
+        let sum = axpy(&axpy(&axpy(&k1, 2.0, &k2), 2.0, &k3), 1.0, &k4);
+        y = axpy(&y, h / 6.0, &sum);
+        t = t_new;
+        let (c, v, w_m, w_u, finite) = observe(t, &y, x4_start);
+        if !finite {
+            return Err(t);
+        }
+        prev = acc.record(Some(&prev), t, &c, v, w_u);
+        let due = (next_output as f64 * output_interval).min(horizon);
+        if t >= due && outputs.len() < outputs.capacity() {
+            outputs.push(sample(t, &y, &c, v, w_m, w_u));
+            while (next_output as f64 * output_interval).min(horizon) <= t && t < horizon {
+                next_output += 1;
+            }
+        }
+    }
+    Ok(FloorRun {
+        final_state: [y[0], y[1], y[2], y[3]],
+        final_integral: y[4],
+        metrics: acc.finish(t),
+        outputs,
+        steps,
+        rhs_evals: 4 * steps,
+    })
+}

@@ -1,0 +1,381 @@
+//! Work–precision diagrams: error against right-hand-side evaluations and against wall
+//! time for Euler, RK4, Dp5Fixed and Dopri5, written with the project's plotting module
+//! to `out/work_precision/` (SVG and PNG, plus `work_precision.csv`).
+//!
+//! ```text
+//! cargo run --release --example work_precision             # horizon 2 s for the FJR
+//! cargo run --release --example work_precision -- --quick  # (or ISMH_BENCH_QUICK=1)
+//! ```
+//!
+//! Problems:
+//! * `oscillator` — ÿ = −y on [0, 10], error = max |y(10) − exact|;
+//! * `fjr_continuous` — the paper's simulation 1 (iSMH, sign law, continuous controller)
+//!   through the `Simulator`, error = max |plant state at T − reference|, the reference
+//!   being RK4 with h = 2.5e-7;
+//! * `fjr_sampled` — the same with the controller sampled at 1e-4 s (zero-order hold),
+//!   the reference being the fifth-order Dormand–Prince formula with four fixed steps
+//!   per sample period in the same mode (a sampled loop converges to the sampled
+//!   system's solution, not to the continuous one). Dopri5 takes one step per sample
+//!   period at every tolerance.
+//!
+//! The plotting module draws linear axes, so the diagrams plot log10 values on linear
+//! axes, labelled "log10 …". Each point is one run; times are the best of a few runs.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use ismh::{integrate, ControllerMode, Integrator, Simulator, SineReference, StepStats};
+use ismh_cli::paper::{paper_matched, paper_unmatched};
+use ismh_cli::plot::{write_figure, Figure, Panel, Trace};
+use ismh_controllers::IsmhFjrParams;
+use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
+use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
+use nalgebra::Vector2;
+
+type Error = Box<dyn std::error::Error>;
+
+/// One run of one method.
+#[derive(Clone, Debug)]
+struct Point {
+    method: &'static str,
+    parameter: String,
+    evals: u64,
+    accepted: u64,
+    rejected: u64,
+    seconds: f64,
+    error: f64,
+}
+
+fn best_time<R>(repeats: usize, mut f: impl FnMut() -> R) -> (Duration, R) {
+    let mut best = Duration::MAX;
+    let mut out = None;
+    for _ in 0..repeats.max(1) {
+        let start = Instant::now();
+        out = Some(f());
+        best = best.min(start.elapsed());
+    }
+    match out {
+        Some(out) => (best, out),
+        None => unreachable!("at least one repeat"),
+    }
+}
+
+// ------------------------------------------------------------------ oscillator
+
+fn oscillator_rhs(_t: f64, y: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(y[1], -y[0])
+}
+
+fn oscillator_point<I: Integrator<f64>>(
+    method: &'static str,
+    parameter: String,
+    integrator: &I,
+) -> Result<Point, Error> {
+    let t1 = 10.0;
+    let run = || -> Result<(Vector2<f64>, StepStats), ismh::Error> {
+        let mut stats = StepStats::default();
+        let y = integrate(
+            integrator,
+            oscillator_rhs,
+            0.0,
+            Vector2::new(1.0, 0.0),
+            t1,
+            &mut stats,
+        )?;
+        Ok((y, stats))
+    };
+    let (time, out) = best_time(5, run);
+    let (y, stats) = out?;
+    let error = (y[0] - t1.cos()).abs().max((y[1] + t1.sin()).abs());
+    Ok(Point {
+        method,
+        parameter,
+        evals: stats.rhs_evals,
+        accepted: stats.steps_accepted,
+        rejected: stats.steps_rejected,
+        seconds: time.as_secs_f64(),
+        error,
+    })
+}
+
+fn oscillator() -> Result<Vec<Point>, Error> {
+    let mut points = Vec::new();
+    for h in [1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5] {
+        points.push(oscillator_point(
+            "euler",
+            format!("h={h:e}"),
+            &Euler::new(h)?,
+        )?);
+    }
+    for h in [2e-1, 1e-1, 5e-2, 2e-2, 1e-2, 5e-3, 2e-3] {
+        points.push(oscillator_point("rk4", format!("h={h:e}"), &Rk4::new(h)?)?);
+        points.push(oscillator_point(
+            "dp5_fixed",
+            format!("h={h:e}"),
+            &Dp5Fixed::new(h)?,
+        )?);
+    }
+    for tol in [
+        1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12,
+    ] {
+        let d = Dopri5::new(tol, tol)?;
+        points.push(oscillator_point("dopri5", format!("tol={tol:e}"), &d)?);
+    }
+    Ok(points)
+}
+
+// ------------------------------------------------------------------ FJR
+
+/// Final plant state and counts of one paper run.
+fn fjr_run<I: Integrator<f64>>(
+    integrator: I,
+    mode: ControllerMode<f64>,
+    horizon: f64,
+) -> Result<([f64; 4], StepStats), Error> {
+    let controller = IsmhFjrParams::paper_sim1().build(SineReference::paper())?;
+    let run = Simulator::new(
+        FlexibleJointRobot::paper(),
+        controller,
+        integrator,
+        paper_matched(),
+        paper_unmatched(),
+    )
+    .horizon(0.0, horizon)
+    .output_interval(1e-3)
+    .mode(mode)
+    .actuator(paper_actuator(), "voltage")
+    .run()?;
+    let last = run.trajectory.last().ok_or("empty trajectory")?;
+    let mut x = [0.0; 4];
+    x.copy_from_slice(last.state.as_slice());
+    Ok((x, run.metrics.stats))
+}
+
+fn fjr_point<I: Integrator<f64> + Clone>(
+    method: &'static str,
+    parameter: String,
+    integrator: I,
+    mode: ControllerMode<f64>,
+    horizon: f64,
+    reference: &[f64; 4],
+) -> Result<Point, Error> {
+    let (time, out) = best_time(2, || fjr_run(integrator.clone(), mode, horizon));
+    let (x, stats) = out?;
+    let error = (0..4).fold(0.0_f64, |m, i| m.max((x[i] - reference[i]).abs()));
+    Ok(Point {
+        method,
+        parameter,
+        evals: stats.rhs_evals,
+        accepted: stats.steps_accepted,
+        rejected: stats.steps_rejected,
+        seconds: time.as_secs_f64(),
+        error,
+    })
+}
+
+fn dopri5(tol: f64) -> Result<Dopri5, Error> {
+    Ok(Dopri5::new(tol, tol)?.with_max_steps(5_000_000)?)
+}
+
+fn fjr_continuous(horizon: f64, quick: bool) -> Result<Vec<Point>, Error> {
+    let mode = ControllerMode::Continuous;
+    let h_ref = if quick { 1e-6 } else { 2.5e-7 };
+    println!("fjr_continuous: reference RK4 h = {h_ref:e} over {horizon} s …");
+    let (reference, _) = fjr_run(Rk4::new(h_ref)?, mode, horizon)?;
+    let mut points = Vec::new();
+    for h in [1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6] {
+        points.push(fjr_point(
+            "euler",
+            format!("h={h:e}"),
+            Euler::new(h)?,
+            mode,
+            horizon,
+            &reference,
+        )?);
+    }
+    for h in [2e-4, 1e-4, 5e-5, 2e-5, 1e-5, 5e-6] {
+        points.push(fjr_point(
+            "rk4",
+            format!("h={h:e}"),
+            Rk4::new(h)?,
+            mode,
+            horizon,
+            &reference,
+        )?);
+    }
+    // The sign law makes the right-hand side discontinuous in the state: Dopri5 has to
+    // shrink its step at every switch of sgn(s); runs that exceed the step limit are
+    // reported and left out.
+    for tol in [1e-4, 1e-5, 1e-6, 1e-7, 1e-8] {
+        match fjr_point(
+            "dopri5",
+            format!("tol={tol:e}"),
+            dopri5(tol)?,
+            mode,
+            horizon,
+            &reference,
+        ) {
+            Ok(p) => points.push(p),
+            Err(e) => println!("  dopri5 tol={tol:e} continuous: {e} (left out)"),
+        }
+    }
+    Ok(points)
+}
+
+fn fjr_sampled(horizon: f64) -> Result<Vec<Point>, Error> {
+    let mode = ControllerMode::Sampled { period: 1e-4 };
+    // One Dopri5 step per sample period meets every tolerance down to 1e-12 here, so the
+    // reference is the fifth-order formula with four steps per sample (finer steps only
+    // add round-off: 50 steps per sample drift by 1e-10 over 2 s).
+    println!("fjr_sampled: reference Dp5Fixed h = 2.5e-5 over {horizon} s …");
+    let (reference, _) = fjr_run(Dp5Fixed::new(2.5e-5)?, mode, horizon)?;
+    let mut points = Vec::new();
+    for h in [1e-4, 5e-5, 2.5e-5, 1e-5, 5e-6] {
+        points.push(fjr_point(
+            "euler",
+            format!("h={h:e}"),
+            Euler::new(h)?,
+            mode,
+            horizon,
+            &reference,
+        )?);
+        points.push(fjr_point(
+            "rk4",
+            format!("h={h:e}"),
+            Rk4::new(h)?,
+            mode,
+            horizon,
+            &reference,
+        )?);
+    }
+    for tol in [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10] {
+        points.push(fjr_point(
+            "dopri5",
+            format!("tol={tol:e}"),
+            dopri5(tol)?,
+            mode,
+            horizon,
+            &reference,
+        )?);
+    }
+    Ok(points)
+}
+
+// ------------------------------------------------------------------ output
+
+const METHODS: [&str; 4] = ["euler", "rk4", "dp5_fixed", "dopri5"];
+
+/// One method's curve: name, log10 evaluations, log10 seconds, log10 error.
+type Series<'a> = (&'a str, Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// Writes `<problem>_evals` and `<problem>_time` (SVG + PNG).
+fn plot(dir: &Path, problem: &str, title: &str, points: &[Point]) -> Result<(), Error> {
+    // error 0 (exact to rounding) has no logarithm: plot it at the smallest error seen.
+    let floor = points
+        .iter()
+        .map(|p| p.error)
+        .filter(|e| *e > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let log_err = |p: &Point| p.error.max(floor).log10();
+    let series: Vec<Series<'_>> = METHODS
+        .iter()
+        .filter_map(|m| {
+            let mut pts: Vec<&Point> = points.iter().filter(|p| p.method == *m).collect();
+            if pts.is_empty() {
+                return None;
+            }
+            pts.sort_by_key(|p| p.evals);
+            Some((
+                *m,
+                pts.iter().map(|p| (p.evals as f64).log10()).collect(),
+                pts.iter().map(|p| p.seconds.log10()).collect(),
+                pts.iter().map(|p| log_err(p)).collect(),
+            ))
+        })
+        .collect();
+    for (suffix, x_label, which) in [
+        ("evals", "log10 right-hand-side evaluations", 0),
+        ("time", "log10 wall time [s]", 1),
+    ] {
+        let traces: Vec<Trace<'_>> = series
+            .iter()
+            .map(|(m, evals, secs, err)| Trace {
+                label: m,
+                t: if which == 0 { evals } else { secs },
+                y: err,
+            })
+            .collect();
+        let panel_title = format!("{title}: error against {suffix}");
+        let figure = Figure {
+            title,
+            x_label,
+            panels: vec![Panel {
+                title: &panel_title,
+                y_label: "log10 error",
+                traces,
+                limits: Vec::new(),
+                shade_before: None,
+            }],
+        };
+        let written = write_figure(&dir.join(format!("{problem}_{suffix}")), &figure)?;
+        for p in written {
+            println!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn print_table(problem: &str, points: &[Point], csv: &mut String) {
+    println!("\n{problem}");
+    println!(
+        "{:<10} {:>12} {:>10} {:>9} {:>6} {:>10} {:>10}",
+        "method", "parameter", "evals", "accepted", "rej", "ms", "error"
+    );
+    for p in points {
+        println!(
+            "{:<10} {:>12} {:>10} {:>9} {:>6} {:>10.3} {:>10.2e}",
+            p.method,
+            p.parameter,
+            p.evals,
+            p.accepted,
+            p.rejected,
+            p.seconds * 1e3,
+            p.error
+        );
+        let _ = writeln!(
+            csv,
+            "{problem},{},{},{},{},{},{:e},{:e}",
+            p.method, p.parameter, p.evals, p.accepted, p.rejected, p.seconds, p.error
+        );
+    }
+}
+
+fn main() -> Result<(), Error> {
+    let quick = std::env::args().any(|a| a == "--quick")
+        || std::env::var("ISMH_BENCH_QUICK").is_ok_and(|v| !v.is_empty() && v != "0");
+    let horizon = if quick { 0.5 } else { 2.0 };
+    let dir = Path::new("out/work_precision");
+    std::fs::create_dir_all(dir)?;
+    let mut csv =
+        String::from("problem,method,parameter,rhs_evals,accepted,rejected,seconds,error\n");
+
+    let osc = oscillator()?;
+    print_table("oscillator", &osc, &mut csv);
+    plot(dir, "oscillator", "Harmonic oscillator on [0, 10]", &osc)?;
+
+    let cont = fjr_continuous(horizon, quick)?;
+    print_table("fjr_continuous", &cont, &mut csv);
+    let title = format!("Paper sim. 1, iSMH, continuous controller, {horizon} s");
+    plot(dir, "fjr_continuous", &title, &cont)?;
+
+    let sampled = fjr_sampled(horizon)?;
+    print_table("fjr_sampled", &sampled, &mut csv);
+    let title = format!("Paper sim. 1, iSMH, controller sampled at 1e-4 s, {horizon} s");
+    plot(dir, "fjr_sampled", &title, &sampled)?;
+
+    let path = dir.join("work_precision.csv");
+    std::fs::write(&path, csv)?;
+    println!("wrote {}", path.display());
+    Ok(())
+}
