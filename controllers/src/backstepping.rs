@@ -215,3 +215,39 @@ pub(crate) fn finite(name: &str, v: f64) -> Result<()> {
         Err(Error::invalid(name, v, "finite"))
     }
 }
+
+/// Checks the sliding-mode parts every FJR controller shares: a finite surface matrix D
+/// with DB nonsingular, and a switching law with a valid gain and width; errors name the
+/// scenario fields (`controller.surface[i]`, `controller.switching_gain`, …).
+pub(crate) fn validate_sliding<T: Scalar>(
+    system: &FjrErrorSystem<T>,
+    surface: &[T; 4],
+    gain: T,
+    switching: ismh::SwitchingFunction<T>,
+) -> Result<()> {
+    for (i, d) in surface.iter().enumerate() {
+        finite(&format!("controller.surface[{i}]"), ismh::to_f64(*d))?;
+    }
+    ismh::SwitchingLaw::<T, 1>::new(gain, switching).map_err(|e| match e {
+        Error::InvalidParameter {
+            name,
+            value,
+            expected,
+        } => Error::InvalidParameter {
+            name: if name.starts_with("switching.gain") {
+                "controller.switching_gain".to_string()
+            } else {
+                name.replace("switching.", "controller.switching.")
+            },
+            value,
+            expected,
+        },
+        other => other,
+    })?;
+    ismh::IntegralSlidingSurface::new(nalgebra::RowVector4::from_row_slice(surface)).db_inverse(
+        system,
+        &SVector::zeros(),
+        T::zero(),
+    )?;
+    Ok(())
+}

@@ -15,11 +15,12 @@ use ismh::{
     SwitchingLaw, ZeroFeedback,
 };
 use ismh_plants::FjrParameters;
-use nalgebra::{RowVector4, SVector};
+use nalgebra::RowVector4;
 use serde::{Deserialize, Serialize};
 
 use crate::backstepping::{
-    finite, validate_model, Backstepping, BacksteppingGains, DerivativeModel, FjrErrorSystem,
+    validate_model, validate_sliding, Backstepping, BacksteppingGains, DerivativeModel,
+    FjrErrorSystem,
 };
 use crate::conditions::{ism_conditions, PaperForm};
 use crate::ismh_fjr::rotor_velocity_surface;
@@ -119,31 +120,12 @@ impl<T: Scalar> CaoXuFjrParams<T> {
         ])?;
         let f = ismh::to_f64::<T>;
         ismh::error::require_positive("controller.switching_gain", f(self.switching_gain))?;
-        for (i, d) in self.surface.iter().enumerate() {
-            finite(&format!("controller.surface[{i}]"), f(*d))?;
-        }
-        SwitchingLaw::<T, 1>::new(self.switching_gain, self.switching).map_err(|e| match e {
-            ismh::Error::InvalidParameter {
-                name,
-                value,
-                expected,
-            } => ismh::Error::InvalidParameter {
-                name: if name.starts_with("switching.gain") {
-                    "controller.switching_gain".to_string()
-                } else {
-                    name.replace("switching.", "controller.switching.")
-                },
-                value,
-                expected,
-            },
-            other => other,
-        })?;
-        IntegralSlidingSurface::new(RowVector4::from_row_slice(&self.surface)).db_inverse(
+        validate_sliding(
             &self.error_system(),
-            &SVector::zeros(),
-            T::zero(),
-        )?;
-        Ok(())
+            &self.surface,
+            self.switching_gain,
+            self.switching,
+        )
     }
 
     /// Builds the controller for a reference.
@@ -154,7 +136,6 @@ impl<T: Scalar> CaoXuFjrParams<T> {
         self.validate()?;
         let error_system = self.error_system();
         let surface = IntegralSlidingSurface::new(RowVector4::from_row_slice(&self.surface));
-        surface.db_inverse(&error_system, &SVector::zeros(), T::zero())?;
         Ok(FjrSlidingController {
             name: "cao_xu".into(),
             backstepping: Backstepping {
