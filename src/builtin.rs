@@ -51,11 +51,12 @@ register_plugin!(
 
 /// Units of the FJR errors (x1, x3 in rad; x2, x4 in rad/s) and of s (rad/s, like x4).
 fn fjr_units() -> (Vec<String>, String) {
-    let u = |s: &str| s.to_string();
-    (vec![u("rad"), u("rad/s"), u("rad"), u("rad/s")], u("rad/s"))
+    let naming = crate::paper::fjr_naming();
+    (naming.error_units, naming.sliding_unit)
 }
 
-fn reference_for(
+/// The scenario's reference, or an error saying a tracking controller needs one.
+pub(crate) fn reference_for(
     setup: &RunSetup<'_>,
     controller: &str,
 ) -> Result<Box<dyn Reference<f64> + Send + Sync>> {

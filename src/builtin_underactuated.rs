@@ -15,10 +15,11 @@
 
 use std::any::Any;
 
-use ismh::{Condition, Error, Reference, Result};
+use ismh::{Condition, Result};
 use ismh_controllers::{IsmhArmParams, IsmhCartPoleParams, IsmhFjrVaryingParams};
 use ismh_plants::{CartPole, FlexibleArm2, FlexibleJointVaryingStiffness};
 
+use crate::builtin::reference_for;
 use crate::dynrun::{simulate_static, DynRun};
 use crate::register_plugin;
 use crate::registry::{
@@ -170,19 +171,6 @@ register_plugin!(
      (motor PD + gravity compensation, Riccati storage)",
     IsmhArmParams::<2, 8>::default_design()
 );
-
-fn reference_for(
-    setup: &RunSetup<'_>,
-    controller: &str,
-) -> Result<Box<dyn Reference<f64> + Send + Sync>> {
-    match setup.reference {
-        Some(r) => r.build(),
-        None => Err(Error::Config(format!(
-            "controller `{controller}` tracks a link reference: add a [reference] table \
-             (e.g. type = \"sine\", amplitude = 1.0, frequency = 3.0)"
-        ))),
-    }
-}
 
 #[typetag::serde(name = "ismh_fjr_varying")]
 impl ControllerPlugin for IsmhFjrVaryingParams {
