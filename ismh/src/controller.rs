@@ -64,6 +64,14 @@ pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> 
         exogenous: &Exogenous<T, M, P>,
     ) -> (ControlOutput<T, N, M>, Self::State);
 
+    /// Whether [`Controller::evaluate`] reads `exogenous.unmatched_rate` (ẇ_u), as an
+    /// oracle option may. When `false` the simulator does not compute ẇ_u and passes
+    /// zero. The default `true` is always correct; realisable controllers return `false`
+    /// and save the derivative's evaluation at every right-hand side.
+    fn reads_unmatched_rate(&self) -> bool {
+        true
+    }
+
     /// Name of tracking-error component `i` (default `x1`, `x2`, …).
     fn error_name(&self, i: usize) -> String {
         format!("x{}", i + 1)

@@ -16,7 +16,7 @@
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-use crate::{AffineSystem, Error, Result, Scalar};
+use crate::{AffineSystem, Error, LinearSystem, Result, Scalar};
 
 /// A storage function V(x, t) of spec §3: positive definite, decrescent, radially
 /// unbounded and locally Lipschitz.
@@ -28,6 +28,11 @@ pub trait StorageFunction<T: Scalar, const N: usize> {
     /// ∂V/∂t (zero for time-invariant storage functions).
     fn time_derivative(&self, _x: &SVector<T, N>, _t: T) -> T {
         T::zero()
+    }
+    /// The constant symmetric P with ∇ₓV = P x for every (x, t), when V is a
+    /// time-invariant quadratic form ½ xᵀPx; `None` (the default) otherwise.
+    fn quadratic_form(&self) -> Option<SMatrix<T, N, N>> {
+        None
     }
 }
 
@@ -82,6 +87,9 @@ impl<T: Scalar, const N: usize> StorageFunction<T, N> for QuadraticStorage<T, N>
     fn gradient(&self, x: &SVector<T, N>, _t: T) -> SVector<T, N> {
         self.p * x
     }
+    fn quadratic_form(&self) -> Option<SMatrix<T, N, N>> {
+        Some(self.p)
+    }
 }
 
 /// A state feedback u0 = α(x, t) for the nominal (reduced) system.
@@ -90,6 +98,16 @@ pub trait HInfController<T: Scalar, const N: usize, const M: usize> {
     fn control<S, const P: usize>(&self, system: &S, x: &SVector<T, N>, t: T) -> SVector<T, M>
     where
         S: AffineSystem<T, N, M, P>;
+
+    /// The constant gain K with u0 = K x at every (x, t) on the linear time-invariant
+    /// `system`, when the feedback is linear there; `None` (the default) otherwise. A
+    /// controller may then evaluate u0 as one matrix–vector product.
+    fn linear_gain<const P: usize>(
+        &self,
+        _system: &LinearSystem<T, N, M, P>,
+    ) -> Option<SMatrix<T, M, N>> {
+        None
+    }
 }
 
 /// No nominal control: u0 = 0 (e.g. Cao–Xu, or iSMH with the H∞ term off).
@@ -103,6 +121,13 @@ impl<T: Scalar, const N: usize, const M: usize> HInfController<T, N, M> for Zero
         S: AffineSystem<T, N, M, P>,
     {
         SVector::zeros()
+    }
+
+    fn linear_gain<const P: usize>(
+        &self,
+        _: &LinearSystem<T, N, M, P>,
+    ) -> Option<SMatrix<T, M, N>> {
+        Some(SMatrix::zeros())
     }
 }
 
@@ -156,6 +181,16 @@ impl<T: Scalar, V: StorageFunction<T, N>, const N: usize, const M: usize> HInfCo
     {
         -(system.input_matrix(x, t).transpose() * self.storage.gradient(x, t))
             * crate::lit::<T>(0.5)
+    }
+
+    /// K = −½ BᵀP when V = ½ xᵀPx (B is constant on a linear time-invariant system).
+    fn linear_gain<const P: usize>(
+        &self,
+        system: &LinearSystem<T, N, M, P>,
+    ) -> Option<SMatrix<T, M, N>> {
+        self.storage
+            .quadratic_form()
+            .map(|p| -(system.b.transpose() * p) * crate::lit::<T>(0.5))
     }
 }
 
@@ -289,5 +324,39 @@ mod tests {
         assert!(QuadraticStorage::new(Matrix1::new(2.0))
             .unwrap()
             .is_positive_definite());
+    }
+
+    #[test]
+    fn linear_gain_is_the_feedback_on_a_linear_system() {
+        use nalgebra::{Matrix2, Vector2};
+        // u0 = −½ Bᵀ P x, so K = −½ BᵀP: compare the product with the feedback itself.
+        let sys = LinearSystem::new(
+            Matrix2::new(0.0, 1.0, -4.0, -0.5),
+            Vector2::new(0.0, 3.0),
+            Vector2::new(1.0, 0.0),
+        );
+        let p = Matrix2::new(2.0, 0.5, 0.5, 1.5);
+        let hinf = NonlinearHInf::new(QuadraticStorage::new(p).unwrap(), 1.0).unwrap();
+        let k: SMatrix<f64, 1, 2> = HInfController::<f64, 2, 1>::linear_gain(&hinf, &sys).unwrap();
+        assert_eq!(k, SMatrix::<f64, 1, 2>::new(-0.75, -2.25));
+        for x in [Vector2::new(1.0, -2.0), Vector2::new(-0.3, 0.7)] {
+            let u0: SVector<f64, 1> = hinf.control(&sys, &x, 0.0);
+            assert!((k * x - u0).abs().max() < 1e-15);
+        }
+        let zero: SMatrix<f64, 1, 2> =
+            HInfController::<f64, 2, 1>::linear_gain(&ZeroFeedback, &sys).unwrap();
+        assert_eq!(zero, SMatrix::<f64, 1, 2>::zeros());
+        // A storage that is not a constant quadratic form gives no gain.
+        struct Quartic;
+        impl StorageFunction<f64, 2> for Quartic {
+            fn value(&self, x: &SVector<f64, 2>, _: f64) -> f64 {
+                x.norm_squared().powi(2)
+            }
+            fn gradient(&self, x: &SVector<f64, 2>, _: f64) -> SVector<f64, 2> {
+                x * (4.0 * x.norm_squared())
+            }
+        }
+        let nonlinear = NonlinearHInf::new(Quartic, 1.0).unwrap();
+        assert!(HInfController::<f64, 2, 1>::linear_gain(&nonlinear, &sys).is_none());
     }
 }

@@ -102,4 +102,4 @@ pub use surface::{
     infinity_norm, spectral_norm, GainBounds, IntegralSlidingSurface, SlidingSurface,
 };
 pub use switching::{SwitchingFunction, SwitchingLaw};
-pub use system::{channel_coupling, AffineSystem};
+pub use system::{channel_coupling, AffineSystem, LinearSystem};

@@ -7,6 +7,9 @@ use serde::{Deserialize, Serialize};
 use crate::{lit, Error, Result, Scalar};
 
 /// A scalar signal w(t) with its derivative and a bound sup |w|.
+///
+/// A signal is a function of time: the same t gives the same value (the simulator
+/// evaluates it once for right-hand-side stages that share a time).
 pub trait Signal<T: Scalar> {
     /// w(t).
     fn value(&self, t: T) -> T;
@@ -249,7 +252,8 @@ impl<T: Scalar, S: Signal<T> + ?Sized> Signal<T> for Box<S> {
     }
 }
 
-/// A vector signal with K components, e.g. the matched disturbance w_m ∈ Rᴹ.
+/// A vector signal with K components, e.g. the matched disturbance w_m ∈ Rᴹ; like
+/// [`Signal`], a function of time.
 pub trait VectorSignal<T: Scalar, const K: usize> {
     /// w(t).
     fn value(&self, t: T) -> SVector<T, K>;

@@ -12,7 +12,7 @@
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-use crate::{AffineSystem, Error, Result, Scalar};
+use crate::{AffineSystem, Error, LinearSystem, Result, Scalar};
 
 /// A sliding surface s(x, ζ) with an internal integral state ζ ∈ Rᴹ.
 pub trait SlidingSurface<T: Scalar, const N: usize, const M: usize> {
@@ -67,6 +67,15 @@ impl<T: Scalar, const N: usize, const M: usize> IntegralSlidingSurface<T, N, M> 
     /// The initial error x(t0) the surface is anchored at.
     pub fn initial_error(&self) -> &SVector<T, N> {
         &self.x0
+    }
+
+    /// (DA, DB) on a linear time-invariant system: then ζ̇ = D(Ax + B u0) =
+    /// DA x + DB u0 (\[9\]) and ξ = (DB)ᵀ s (\[10\]) need no N-vector products.
+    pub fn projections<const P: usize>(
+        &self,
+        system: &LinearSystem<T, N, M, P>,
+    ) -> (SMatrix<T, M, N>, SMatrix<T, M, M>) {
+        (self.d * system.a, self.d * system.b)
     }
 
     /// DB(x, t) (M × M).
@@ -295,5 +304,28 @@ mod tests {
         let err = s.db_inverse(&Toy, &Vector2::zeros(), 0.5).unwrap_err();
         assert!(err.to_string().contains("DB"), "{err}");
         assert!(infinity_norm(&Matrix2::new(1.0, -2.0, 0.5, 0.5)) == 3.0);
+    }
+
+    #[test]
+    fn projections_give_the_rate_and_direction_on_a_linear_system() {
+        // Toy as stored matrices: A = (0 1; −1 0), B = (0, 2), B⊥ = (1, 0).
+        let sys = LinearSystem::new(
+            Matrix2::new(0.0, 1.0, -1.0, 0.0),
+            Vector2::new(0.0, 2.0),
+            Vector2::new(1.0, 0.0),
+        );
+        let s = IntegralSlidingSurface::new(RowVector2::new(0.5, 1.0));
+        let (da, db) = s.projections(&sys);
+        // DA = (−1, 0.5), DB = 2 by hand.
+        assert_eq!((da[0], da[1], db[0]), (-1.0, 0.5, 2.0));
+        let (x, u0, sv) = (
+            Vector2::new(0.3, -1.2),
+            Vector1::new(0.7),
+            Vector1::new(-0.4),
+        );
+        let rate = s.integral_rate(&Toy, &x, 0.0, &u0);
+        assert!((da * x + db * u0 - rate).amax() < 1e-15);
+        let xi = s.switching_direction(&Toy, &x, 0.0, &sv);
+        assert!((db.transpose() * sv - xi).amax() < 1e-15);
     }
 }

@@ -8,6 +8,7 @@
 //! Bᵀ B⊥ = 0. The dimensions are const generics, so every vector lives on the stack.
 
 use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
 
 use crate::Scalar;
 
@@ -83,6 +84,59 @@ where
         return T::zero();
     }
     (b.transpose() * bp).amax() / scale
+}
+
+/// The linear time-invariant member of the class, ẋ = A x + B(u + w_m) + B⊥ w_u, with
+/// its three matrices stored.
+///
+/// Controllers whose design model is linear (e.g. the FJR error system \[35\]–\[36\])
+/// evaluate it through this type: the matrices are formed once, not rebuilt (with their
+/// divisions by physical parameters) at every call.
+///
+/// ```
+/// use ismh::{AffineSystem, LinearSystem};
+/// use nalgebra::{Matrix2, Vector1, Vector2};
+/// let sys = LinearSystem::new(
+///     Matrix2::new(0.0, 1.0, -2.0, -3.0),
+///     Vector2::new(0.0, 1.0),
+///     Vector2::new(1.0, 0.0),
+/// );
+/// let xdot = sys.dynamics(&Vector2::new(1.0, 0.0), 0.0, &Vector1::new(1.0),
+///     &Vector1::new(0.0), &Vector1::new(0.5));
+/// assert_eq!(xdot, Vector2::new(0.5, -1.0));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LinearSystem<T: Scalar, const N: usize, const M: usize, const P: usize> {
+    /// The system matrix A.
+    pub a: SMatrix<T, N, N>,
+    /// The input matrix B.
+    pub b: SMatrix<T, N, M>,
+    /// The unmatched disturbance matrix B⊥.
+    pub b_perp: SMatrix<T, N, P>,
+}
+
+impl<T: Scalar, const N: usize, const M: usize, const P: usize> LinearSystem<T, N, M, P> {
+    /// The system with matrices A, B, B⊥.
+    pub fn new(a: SMatrix<T, N, N>, b: SMatrix<T, N, M>, b_perp: SMatrix<T, N, P>) -> Self {
+        LinearSystem { a, b, b_perp }
+    }
+}
+
+impl<T: Scalar, const N: usize, const M: usize, const P: usize> AffineSystem<T, N, M, P>
+    for LinearSystem<T, N, M, P>
+{
+    #[inline]
+    fn drift(&self, x: &SVector<T, N>, _t: T) -> SVector<T, N> {
+        self.a * x
+    }
+    #[inline]
+    fn input_matrix(&self, _x: &SVector<T, N>, _t: T) -> SMatrix<T, N, M> {
+        self.b
+    }
+    #[inline]
+    fn unmatched_matrix(&self, _x: &SVector<T, N>, _t: T) -> SMatrix<T, N, P> {
+        self.b_perp
+    }
 }
 
 /// A boxed system is a system: lets plants chosen at run time (scenario files) drive the
