@@ -106,7 +106,7 @@ impl<T: Scalar, const N: usize, const M: usize> MetricsAccumulator<T, N, M> {
     }
 
     /// Adds the instant t (non-decreasing) to the figures.
-    #[inline]
+    #[inline(always)]
     pub fn record<const P: usize>(
         &mut self,
         t: T,

@@ -12,6 +12,7 @@
 //!
 //! All memory is allocated when [`Simulator::run`] starts; the loop allocates nothing.
 
+use core::cell::Cell;
 use core::marker::PhantomData;
 use std::io::Write;
 
@@ -500,7 +501,7 @@ where
             done: false,
         };
         let t0 = opts.start;
-        let exo0 = exogenous(&self.matched, &self.unmatched, t0);
+        let exo0 = exogenous(&self.matched, &self.unmatched, t0, true);
         let state0 = self.controller.start(t0, &self.initial_state, &exo0);
         let stats = &mut buffers.stats;
         match self.options.mode {
@@ -529,20 +530,66 @@ where
         let actuator = &options.actuator;
         let bound = options.state_bound;
         let names = |i: usize| plant.state_name(i);
-        let mut rhs = |t: T, y: &Augmented<SVector<T, N>, C::State>| {
-            let exo = exogenous(matched, unmatched, t);
+        let with_rate = controller.reads_unmatched_rate();
+        // The controller evaluation of the last step end: a one-step method's next first
+        // stage asks for exactly that point, so it is served from here (bit-identical).
+        let step_end = StepEnd::<T, C::State, N, M, P>::default();
+        // The disturbances are functions of time: RK stages that share a time (RK4's
+        // two midpoint stages, a step's last stage and its end) share one evaluation.
+        let exo_at: Cell<Option<(T, Exogenous<T, M, P>)>> = Cell::new(None);
+        let disturbances = |t: T| match exo_at.get() {
+            Some((te, exo)) if te == t => exo,
+            _ => {
+                let exo = exogenous(matched, unmatched, t, with_rate);
+                exo_at.set(Some((t, exo)));
+                exo
+            }
+        };
+        let evaluate = |t: T, y: &Augmented<SVector<T, N>, C::State>| {
+            let exo = disturbances(t);
             let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
+            Evaluation {
+                t,
+                y: *y,
+                exo,
+                out,
+                rate,
+            }
+        };
+        let derivative = |t: T,
+                          y: &LoopState<T, C::State, N>,
+                          exo: &Exogenous<T, M, P>,
+                          out: &ControlOutput<T, N, M>,
+                          rate: C::State| {
             let (u, _) = actuator.apply(&out.input);
             Augmented {
                 plant: plant.dynamics(&y.plant, t, &u, &exo.matched, &exo.unmatched),
                 controller: rate,
             }
         };
-        let observe = |t: T, y: &Augmented<SVector<T, N>, C::State>| {
-            let exo = exogenous(matched, unmatched, t);
-            let (out, _) = controller.evaluate(t, &y.plant, &y.controller, &exo);
-            let (input, command) = actuator.apply(&out.input);
-            sample(t, &y.plant, &out, input, command, &exo)
+        let mut rhs = |t: T, y: &LoopState<T, C::State, N>| {
+            // Two arms, so that the plant and the controller evaluated together can share
+            // common subexpressions (e.g. sin q).
+            match step_end.at(t, y) {
+                Some(e) => derivative(t, y, &e.exo, &e.out, e.rate),
+                None => {
+                    let exo = disturbances(t);
+                    let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
+                    derivative(t, y, &exo, &out, rate)
+                }
+            }
+        };
+        let observe = |e: &Evaluation<T, C::State, N, M, P>| {
+            let (input, command) = actuator.apply(&e.out.input);
+            let o = Observation {
+                t: e.t,
+                state: e.y.plant,
+                out: e.out,
+                input,
+                command,
+                exo: e.exo,
+            };
+            o.check(bound, &names).map(|()| o)
         };
         let mut workspace = integrator.workspace::<Augmented<SVector<T, N>, C::State>>()?;
         let mut t = options.start;
@@ -550,7 +597,9 @@ where
             plant: self.initial_state,
             controller: state0,
         };
-        let first = checked(observe(t, &y), bound, &names)?;
+        let first = evaluate(t, &y);
+        step_end.set(first);
+        let first = observe(&first)?;
         rec.step(&first);
         rec.output_due(&first);
         let dense = integrator.has_dense_output();
@@ -563,16 +612,14 @@ where
             integrator
                 .step(&mut workspace, &mut rhs, &mut t, &mut y, target, stats)
                 .map_err(|e| stopped(e, t, &y.plant))?;
-            let now = checked(observe(t, &y), bound, &names)?;
+            let end = evaluate(t, &y);
+            step_end.set(end);
+            let now = observe(&end)?;
             rec.step(&now);
             if dense {
-                while rec.next_output_time() < t {
-                    let tk = rec.next_output_time();
-                    match integrator.interpolate(&workspace, tk) {
-                        Some(yk) => rec.output_due(&checked(observe(tk, &yk), bound, &names)?),
-                        None => break,
-                    }
-                }
+                rec.interpolated_outputs(integrator, &workspace, t, |tk, yk| {
+                    observe(&evaluate(tk, yk))
+                })?;
             }
             rec.output_due(&now);
         }
@@ -598,6 +645,7 @@ where
         let actuator = &options.actuator;
         let bound = options.state_bound;
         let names = |i: usize| plant.state_name(i);
+        let with_rate = controller.reads_unmatched_rate();
         let mut workspace = integrator.workspace::<SVector<T, N>>()?;
         let dense = integrator.has_dense_output();
         let (t0, end) = (options.start, options.end);
@@ -606,10 +654,18 @@ where
         let mut k: u64 = 0;
         while t < end {
             // Controller sample at t_k: compute and hold.
-            let exo = exogenous(matched, unmatched, t);
+            let exo = exogenous(matched, unmatched, t, with_rate);
             let (held, rate) = controller.evaluate(t, &x, &state, &exo);
             let (input, command) = actuator.apply(&held.input);
-            let now = checked(sample(t, &x, &held, input, command, &exo), bound, &names)?;
+            let now = Observation {
+                t,
+                state: x,
+                out: held,
+                input,
+                command,
+                exo,
+            };
+            now.check(bound, &names)?;
             // At k > 0 this repeats the instant t with the new command: the jump counts
             // in the command variation, nothing in the integrals.
             rec.step(&now);
@@ -620,7 +676,7 @@ where
             state = state.add_scaled(next_sample - t, &rate);
             integrator.restart(&mut workspace);
             let mut rhs = |tau: T, x: &SVector<T, N>| {
-                let w = exogenous(matched, unmatched, tau);
+                let w = exogenous(matched, unmatched, tau, false);
                 plant.dynamics(x, tau, &input, &w.matched, &w.unmatched)
             };
             // Between samples only the plant moves; diagnostics use the held control, and
@@ -628,16 +684,23 @@ where
             // would read if it sampled at τ).
             let sample_time = t;
             let observe = |tau: T, x: &SVector<T, N>| {
-                let w = exogenous(matched, unmatched, tau);
+                let w = exogenous(matched, unmatched, tau, with_rate);
                 let between = held_state.add_scaled(tau - sample_time, &rate);
                 let (out, _) = controller.evaluate(tau, x, &between, &w);
-                let held_out = ControlOutput {
-                    input: held.input,
-                    nominal: held.nominal,
-                    switching: held.switching,
-                    ..out
+                let o = Observation {
+                    t: tau,
+                    state: *x,
+                    out: ControlOutput {
+                        input: held.input,
+                        nominal: held.nominal,
+                        switching: held.switching,
+                        ..out
+                    },
+                    input,
+                    command,
+                    exo: w,
                 };
-                sample(tau, x, &held_out, input, command, &w)
+                o.check(bound, &names).map(|()| o)
             };
             while t < next_sample {
                 let target = if dense {
@@ -648,16 +711,10 @@ where
                 integrator
                     .step(&mut workspace, &mut rhs, &mut t, &mut x, target, stats)
                     .map_err(|e| stopped(e, t, &x))?;
-                let now = checked(observe(t, &x), bound, &names)?;
+                let now = observe(t, &x)?;
                 rec.step(&now);
                 if dense {
-                    while rec.next_output_time() < t {
-                        let tk = rec.next_output_time();
-                        match integrator.interpolate(&workspace, tk) {
-                            Some(xk) => rec.output_due(&checked(observe(tk, &xk), bound, &names)?),
-                            None => break,
-                        }
-                    }
+                    rec.interpolated_outputs(integrator, &workspace, t, observe)?;
                 }
                 if t < next_sample {
                     rec.output_due(&now);
@@ -666,22 +723,30 @@ where
             t = next_sample;
         }
         // The final instant: the state reached at the end with the state of the last sample.
-        let exo = exogenous(matched, unmatched, t);
+        let exo = exogenous(matched, unmatched, t, with_rate);
         let (out, _) = controller.evaluate(t, &x, &state, &exo);
         let (input, command) = actuator.apply(&out.input);
-        rec.output_due(&checked(
-            sample(t, &x, &out, input, command, &exo),
-            bound,
-            &names,
-        )?);
+        let last = Observation {
+            t,
+            state: x,
+            out,
+            input,
+            command,
+            exo,
+        };
+        last.check(bound, &names)?;
+        rec.output_due(&last);
         Ok(())
     }
 }
 
+/// The disturbances at `t`; ẇ_u only when the controller reads it (zero otherwise).
+#[inline(always)]
 fn exogenous<T: Scalar, Wm, Wu, const M: usize, const P: usize>(
     matched: &Wm,
     unmatched: &Wu,
     t: T,
+    with_rate: bool,
 ) -> Exogenous<T, M, P>
 where
     Wm: VectorSignal<T, M>,
@@ -690,31 +755,125 @@ where
     Exogenous {
         matched: matched.value(t),
         unmatched: unmatched.value(t),
-        unmatched_rate: unmatched.derivative(t),
+        unmatched_rate: if with_rate {
+            unmatched.derivative(t)
+        } else {
+            SVector::zeros()
+        },
     }
 }
 
-#[inline]
-fn sample<T: Scalar, const N: usize, const M: usize, const P: usize>(
+/// The state a continuous run integrates: the plant's and the controller's.
+type LoopState<T, S, const N: usize> = Augmented<SVector<T, N>, S>;
+
+/// One controller evaluation of a continuous run at the point (t, y).
+#[derive(Clone, Copy)]
+struct Evaluation<T: Scalar, S, const N: usize, const M: usize, const P: usize> {
     t: T,
-    x: &SVector<T, N>,
-    out: &ControlOutput<T, N, M>,
+    y: Augmented<SVector<T, N>, S>,
+    exo: Exogenous<T, M, P>,
+    out: ControlOutput<T, N, M>,
+    rate: S,
+}
+
+/// The last step-end evaluation of a continuous run. The key is kept apart from the
+/// payload, so that a miss (every stage but a step's first) copies only the key.
+struct StepEnd<T: Scalar, S, const N: usize, const M: usize, const P: usize> {
+    at: Cell<Option<(T, LoopState<T, S, N>)>>,
+    evaluation: Cell<Option<Evaluation<T, S, N, M, P>>>,
+}
+
+impl<T: Scalar, S, const N: usize, const M: usize, const P: usize> Default
+    for StepEnd<T, S, N, M, P>
+{
+    fn default() -> Self {
+        StepEnd {
+            at: Cell::new(None),
+            evaluation: Cell::new(None),
+        }
+    }
+}
+
+impl<T: Scalar, S: OdeState<T>, const N: usize, const M: usize, const P: usize>
+    StepEnd<T, S, N, M, P>
+{
+    /// The evaluation at exactly (t, y), if it is the one kept.
+    #[inline(always)]
+    fn at(&self, t: T, y: &LoopState<T, S, N>) -> Option<Evaluation<T, S, N, M, P>> {
+        match self.at.get() {
+            Some((te, ye)) if te == t && ye == *y => self.evaluation.get(),
+            _ => None,
+        }
+    }
+
+    /// Keeps `e`.
+    #[inline(always)]
+    fn set(&self, e: Evaluation<T, S, N, M, P>) {
+        self.at.set(Some((e.t, e.y)));
+        self.evaluation.set(Some(e));
+    }
+}
+
+/// The closed loop at one instant, as the figures of merit read it; becomes a [`Sample`]
+/// only at output times.
+#[derive(Clone, Copy)]
+struct Observation<T: Scalar, const N: usize, const M: usize, const P: usize> {
+    t: T,
+    state: SVector<T, N>,
+    out: ControlOutput<T, N, M>,
     input: SVector<T, M>,
     command: SVector<T, M>,
-    exo: &Exogenous<T, M, P>,
-) -> Sample<T, N, M, P> {
-    Sample {
-        t,
-        state: *x,
-        reference: out.reference,
-        error: out.error,
-        sliding: out.sliding,
-        nominal: out.nominal,
-        switching: out.switching,
-        input,
-        command,
-        matched: exo.matched,
-        unmatched: exo.unmatched,
+    exo: Exogenous<T, M, P>,
+}
+
+impl<T: Scalar, const N: usize, const M: usize, const P: usize> Observation<T, N, M, P> {
+    /// The recorded sample.
+    #[inline]
+    fn sample(&self) -> Sample<T, N, M, P> {
+        Sample {
+            t: self.t,
+            state: self.state,
+            reference: self.out.reference,
+            error: self.out.error,
+            sliding: self.out.sliding,
+            nominal: self.out.nominal,
+            switching: self.out.switching,
+            input: self.input,
+            command: self.command,
+            matched: self.exo.matched,
+            unmatched: self.exo.unmatched,
+        }
+    }
+
+    /// Rejects a state outside the bound and any non-finite recorded quantity.
+    #[inline]
+    fn check(&self, bound: Option<T>, names: &dyn Fn(usize) -> String) -> Result<()> {
+        if let Some(b) = bound {
+            if let Some((i, v)) = self.state.iter().enumerate().find(|(_, v)| v.abs() > b) {
+                return Err(Error::BoundExceeded {
+                    t: to_f64(self.t),
+                    what: names(i),
+                    value: to_f64(*v),
+                    bound: to_f64(b),
+                    state: state_text(&self.state),
+                });
+            }
+        }
+        let finite = |v: &[T]| v.iter().all(|x| x.is_finite());
+        let what = if !finite(self.state.as_slice()) {
+            "plant state"
+        } else if !finite(self.input.as_slice()) || !finite(self.command.as_slice()) {
+            "control input"
+        } else if !finite(self.out.sliding.as_slice()) || !finite(self.out.error.as_slice()) {
+            "controller output"
+        } else {
+            return Ok(());
+        };
+        Err(Error::NonFinite {
+            what: what.into(),
+            t: to_f64(self.t),
+            detail: format!(", state = {:?}", self.state.as_slice()),
+        })
     }
 }
 
@@ -730,39 +889,6 @@ fn stopped<T: Scalar, const N: usize>(e: Error, t: T, x: &SVector<T, N>) -> Erro
         state: state_text(x),
         cause: Box::new(e),
     }
-}
-
-fn checked<T: Scalar, const N: usize, const M: usize, const P: usize>(
-    s: Sample<T, N, M, P>,
-    bound: Option<T>,
-    names: &dyn Fn(usize) -> String,
-) -> Result<Sample<T, N, M, P>> {
-    if let Some(b) = bound {
-        if let Some((i, v)) = s.state.iter().enumerate().find(|(_, v)| v.abs() > b) {
-            return Err(Error::BoundExceeded {
-                t: to_f64(s.t),
-                what: names(i),
-                value: to_f64(*v),
-                bound: to_f64(b),
-                state: state_text(&s.state),
-            });
-        }
-    }
-    let finite = |v: &[T]| v.iter().all(|x| x.is_finite());
-    let what = if !finite(s.state.as_slice()) {
-        "plant state"
-    } else if !finite(s.input.as_slice()) || !finite(s.command.as_slice()) {
-        "control input"
-    } else if !finite(s.sliding.as_slice()) || !finite(s.error.as_slice()) {
-        "controller output"
-    } else {
-        return Ok(s);
-    };
-    Err(Error::NonFinite {
-        what: what.into(),
-        t: to_f64(s.t),
-        detail: format!(", state = {:?}", s.state.as_slice()),
-    })
 }
 
 /// Writes samples on the output grid and feeds the metrics at every step.
@@ -782,33 +908,63 @@ impl<T: Scalar, const N: usize, const M: usize, const P: usize> Recorder<'_, T, 
         (self.t0 + self.dt * crate::lit(self.next_output as f64)).min(self.end)
     }
 
-    fn step(&mut self, s: &Sample<T, N, M, P>) {
+    #[inline]
+    fn step(&mut self, o: &Observation<T, N, M, P>) {
         self.metrics.record(
-            s.t,
-            &s.error,
-            &s.command,
-            &s.nominal,
-            &s.sliding,
-            &s.unmatched,
+            o.t,
+            &o.out.error,
+            &o.command,
+            &o.out.nominal,
+            &o.out.sliding,
+            &o.exo.unmatched,
         );
     }
 
-    fn output_due(&mut self, s: &Sample<T, N, M, P>) {
-        if self.done || s.t < self.next_output_time() {
+    /// Records the dense-output samples due strictly inside the step that ended at `t`.
+    fn interpolated_outputs<I, S, F>(
+        &mut self,
+        integrator: &I,
+        workspace: &I::Workspace<S>,
+        t: T,
+        observe: F,
+    ) -> Result<()>
+    where
+        I: Integrator<T>,
+        S: OdeState<T>,
+        F: Fn(T, &S) -> Result<Observation<T, N, M, P>>,
+    {
+        while self.next_output_time() < t {
+            let tk = self.next_output_time();
+            match integrator.interpolate(workspace, tk) {
+                Some(yk) => self.output_due(&observe(tk, &yk)?),
+                None => break,
+            }
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn output_due(&mut self, o: &Observation<T, N, M, P>) {
+        if self.done || o.t < self.next_output_time() {
             return;
         }
+        self.push_output(o);
+    }
+
+    #[inline(never)]
+    fn push_output(&mut self, o: &Observation<T, N, M, P>) {
         // The capacity was sized for the whole grid; never grow inside the loop.
         if self.trajectory.len() < self.trajectory.capacity() {
-            self.trajectory.push(*s);
+            self.trajectory.push(o.sample());
         }
         if let Some(report) = self.progress.as_deref_mut() {
-            report(to_f64(s.t));
+            report(to_f64(o.t));
         }
-        if s.t >= self.end {
+        if o.t >= self.end {
             self.done = true;
             return;
         }
-        while self.next_output_time() <= s.t {
+        while self.next_output_time() <= o.t {
             self.next_output += 1;
         }
     }
