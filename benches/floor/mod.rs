@@ -12,17 +12,21 @@
 //! **The same work as the framework.** `ismh::Simulator::run_continuous` integrates the
 //! augmented state (q, q̇, θ, θ̇, ζ) — ζ the ISM integral — and after every accepted step
 //! evaluates the controller once more (`observe`) to feed the figures of merit of spec §9
-//! and checks every recorded quantity for finiteness; every `output_interval` it stores
-//! one sample. The floor does exactly that per step: 4 RK4 stages (4 controller + plant
-//! evaluations), one more controller evaluation at the step end, the finiteness check,
-//! the trapezoid updates of every figure of merit of `ismh::MetricsAccumulator` (RMS, max,
-//! IAE, ISE of all four errors, voltage energy, peak, time over 10 V, total variation,
-//! sup and RMS of s, ∫‖z‖², ∫w_u²), and one stored sample per output interval into a
-//! pre-allocated vector. What it does *not* do is what is pure abstraction: no generic
-//! matrices (the H∞ law, the surface and the plant are written out), the reference jet
-//! from one `sin_cos`, no `ẇ_u` (the nominal model never reads it), a step size fixed
-//! at `h` with `t = i·h` instead of the framework's "land exactly on each output time"
-//! logic, and all constants known at compile time.
+//! and checks every recorded quantity for finiteness; that evaluation also serves the next
+//! step's first stage, and the disturbances are evaluated once per distinct stage time;
+//! every `output_interval` it stores one sample. The floor does exactly that per step: 4
+//! RK4 stages, of which the first reuses the previous step-end controller evaluation (so
+//! 4 controller and 4 plant evaluations per step), the finiteness check, the trapezoid
+//! updates of every figure of merit of `ismh::MetricsAccumulator` (RMS, max, IAE, ISE of
+//! all four errors, voltage energy, peak, time over 10 V, total variation, sup and RMS of
+//! s, ∫‖z‖², ∫w_u²), and one stored sample per output interval into a pre-allocated
+//! vector. What it does *not* do is what is pure abstraction: no generic matrices (the
+//! H∞ gain, the surface's projections DA, DB and the plant are written out with their
+//! nonzero entries only), the reference jet from one `sin_cos`, no `ẇ_u` (the nominal
+//! model never reads it), a step size fixed at `h` with `t = i·h` instead of the
+//! framework's "land exactly on each output time" logic, all constants known at compile
+//! time, and one function the compiler sees whole (so it shares sin/cos of equal
+//! arguments between stages).
 //!
 //! Arithmetic is written in the framework's order (including the zero entries it skips
 //! only where they cannot change a result), so the two trajectories agree to rounding;
@@ -59,6 +63,15 @@ pub const VOLTS_PER_NM: f64 = 1.0 / (0.119 * 100.0);
 pub const LIMIT: f64 = 10.0;
 /// Output weight ρ of z = (u0, ρ x).
 pub const RHO: f64 = 1.0;
+
+/// The last entry of the error system's B: −1/J.
+const B4: f64 = -1.0 / J;
+/// The H∞ gain K = −½ BᵀP: only its last two entries are nonzero.
+const K3: f64 = -(B4 * BETA6) * 0.5;
+const K4: f64 = -(B4 * BETA4) * 0.5;
+/// Row 4 of the error system's A: −k_pf/J, −k_df/J.
+const A43: f64 = -K_PF / J;
+const A44: f64 = -K_DF / J;
 
 /// One stored sample: the columns of the framework's trajectory.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -171,9 +184,9 @@ fn control(t: f64, y: &[f64; 5], x4_start: f64) -> Control {
             / K;
     let x3 = theta_d - theta;
     let x4 = theta_d_dot - theta_dot;
-    // u0 = −½ Bᵀ P x with B = (0, 0, 0, −1/J), P's last row (0, 0, β6, β4).
-    let b4 = -1.0 / J;
-    let u0 = -(b4 * (BETA6 * x3 + BETA4 * x4)) * 0.5;
+    // u0 = K x with K = −½ BᵀP = (0, 0, −½ b4 β6, −½ b4 β4), B = (0, 0, 0, b4).
+    let b4 = B4;
+    let u0 = K3 * x3 + K4 * x4;
     // s = D(x − x(t0)) − ζ, ξ = (DB)ᵀ s, u1 = −Γ sgn ξ.
     let s = (x4 - x4_start) - y[4];
     let xi = b4 * s;
@@ -187,8 +200,8 @@ fn control(t: f64, y: &[f64; 5], x4_start: f64) -> Control {
     let u1 = -(GAMMA * sgn);
     let nominal_torque = K * (theta - q) + K_DF * x4 + K_PF * x3 + J * theta_d_ddot;
     let tau = nominal_torque + u0 + u1;
-    // ζ̇ = D(f + B u0) of the error system.
-    let rate = -(K_PF * x3 + K_DF * x4) / J + b4 * u0;
+    // ζ̇ = D(f + B u0) of the error system: the last row of A is (0, 0, −k_pf/J, −k_df/J).
+    let rate = (A43 * x3 + A44 * x4) + b4 * u0;
     Control {
         reference: qd,
         x: [x1, x2, x3, x4],
@@ -212,20 +225,26 @@ fn square(t: f64) -> f64 {
     }
 }
 
-/// The closed-loop right-hand side on (q, q̇, θ, θ̇, ζ).
+/// The closed-loop right-hand side on (q, q̇, θ, θ̇, ζ) from the control `c` at (t, y):
+/// [28]–[29] solved for the accelerations, and ζ̇.
 #[inline(always)]
-fn rhs(t: f64, y: &[f64; 5], x4_start: f64) -> [f64; 5] {
-    let c = control(t, y, x4_start);
-    let (w_m, w_u) = (square(t), t.sin());
+fn rhs_with(c: &Control, y: &[f64; 5], w_m: f64, w_u: f64) -> [f64; 5] {
     let (q, q_dot, theta, theta_dot) = (y[0], y[1], y[2], y[3]);
     let spring = K * (q - theta);
     [
         q_dot,
-        (-G * q.sin() - spring) / M + (1.0 / M) * w_u,
+        (w_u - G * q.sin() - spring) / M,
         theta_dot,
-        spring / J + (1.0 / J) * (c.tau + w_m),
+        (spring + (c.tau + w_m)) / J,
         c.rate,
     ]
+}
+
+/// The closed-loop right-hand side on (q, q̇, θ, θ̇, ζ).
+#[inline(always)]
+fn rhs(t: f64, y: &[f64; 5], x4_start: f64) -> [f64; 5] {
+    let c = control(t, y, x4_start);
+    rhs_with(&c, y, square(t), t.sin())
 }
 
 /// One controller evaluation (errors, u0, s, u1, τ and ζ̇) at (t, y) for a surface
@@ -437,7 +456,7 @@ pub fn simulate_on(
     // x(t0): the surface is anchored at the initial error (s(t0) = 0).
     let x4_start = control(0.0, &y, 0.0).x[3];
     let mut acc = Accumulator::default();
-    let (c, v, w_m, w_u, finite) = observe(0.0, &y, x4_start);
+    let (mut c, v, mut w_m, mut w_u, finite) = observe(0.0, &y, x4_start);
     if !finite {
         return Err(0.0);
     }
@@ -464,14 +483,16 @@ pub fn simulate_on(
         steps += 1;
         let half = h * 0.5;
         let t_mid = t + half;
-        let k1 = rhs(t, &y, x4_start);
+        // The first stage is the step-end evaluation of the previous step.
+        let k1 = rhs_with(&c, &y, w_m, w_u);
         let k2 = rhs(t_mid, &axpy(&y, half, &k1), x4_start);
         let k3 = rhs(t_mid, &axpy(&y, half, &k2), x4_start);
         let k4 = rhs(t_new, &axpy(&y, h, &k3), x4_start);
         let sum = axpy(&axpy(&axpy(&k1, 2.0, &k2), 2.0, &k3), 1.0, &k4);
         y = axpy(&y, h / 6.0, &sum);
         t = t_new;
-        let (c, v, w_m, w_u, finite) = observe(t, &y, x4_start);
+        let (c_end, v, w_m_end, w_u_end, finite) = observe(t, &y, x4_start);
+        (c, w_m, w_u) = (c_end, w_m_end, w_u_end);
         if !finite {
             return Err(t);
         }

@@ -6,7 +6,7 @@
 //! x1 = q_d − q, x2 = q̇_d − q̇, x3 = θ_d − θ, x4 = θ̇_d − θ̇ then obey the linear error
 //! system \[35\]–\[36\] under the torque \[31\] τ = k(θ − q) + k_df x4 + k_pf x3 + J θ̈_d + u.
 
-use ismh::{AffineSystem, Error, Result, Scalar};
+use ismh::{AffineSystem, Error, LinearSystem, Result, Scalar};
 use ismh_plants::FjrParameters;
 use nalgebra::{SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
@@ -98,6 +98,16 @@ impl<T: Scalar> FjrErrorSystem<T> {
             z,
             -rotor_p / j,
             -rotor_d / j,
+        )
+    }
+
+    /// The error system as stored matrices (A, B, B⊥), for evaluation in a loop.
+    pub fn linear(&self) -> LinearSystem<T, 4, 1, 1> {
+        let origin = SVector::zeros();
+        LinearSystem::new(
+            self.system_matrix(),
+            self.input_matrix(&origin, T::zero()),
+            self.unmatched_matrix(&origin, T::zero()),
         )
     }
 }

@@ -136,18 +136,18 @@ impl<T: Scalar> CaoXuFjrParams<T> {
         self.validate()?;
         let error_system = self.error_system();
         let surface = IntegralSlidingSurface::new(RowVector4::from_row_slice(&self.surface));
-        Ok(FjrSlidingController {
-            name: "cao_xu".into(),
-            backstepping: Backstepping {
+        Ok(FjrSlidingController::new(
+            "cao_xu",
+            Backstepping {
                 error_system,
                 derivatives: self.derivatives,
             },
             surface,
-            switching: SwitchingLaw::new(self.switching_gain, self.switching)?,
-            nominal: ZeroFeedback,
-            nominal_from: None,
+            SwitchingLaw::new(self.switching_gain, self.switching)?,
+            ZeroFeedback,
+            None,
             reference,
-        })
+        ))
     }
 
     /// The gain condition \[63\] (with ΔB_m = 0): ρ > W_m + ‖(DB)⁻¹ D B⊥‖ W_u, plus the

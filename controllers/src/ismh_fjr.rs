@@ -224,18 +224,18 @@ impl<T: Scalar> IsmhFjrParams<T> {
         self.validate()?;
         let error_system = self.error_system();
         let surface = IntegralSlidingSurface::new(RowVector4::from_row_slice(&self.surface));
-        Ok(FjrSlidingController {
-            name: "ismh".into(),
-            backstepping: Backstepping {
+        Ok(FjrSlidingController::new(
+            "ismh",
+            Backstepping {
                 error_system,
                 derivatives: self.derivatives,
             },
             surface,
-            switching: SwitchingLaw::new(self.switching_gain, self.switching)?,
-            nominal: NonlinearHInf::new(QuadraticStorage::new(self.storage_matrix())?, self.gamma)?,
-            nominal_from: self.hinf_from,
+            SwitchingLaw::new(self.switching_gain, self.switching)?,
+            NonlinearHInf::new(QuadraticStorage::new(self.storage_matrix())?, self.gamma)?,
+            self.hinf_from,
             reference,
-        })
+        ))
     }
 
     /// The ISM gain conditions for disturbance bounds W_m, W_u: the exact bound of spec

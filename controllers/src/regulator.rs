@@ -191,6 +191,10 @@ where
         )
     }
 
+    fn reads_unmatched_rate(&self) -> bool {
+        false
+    }
+
     fn reference_name(&self) -> String {
         "setpoint".into()
     }

@@ -9,12 +9,12 @@
 //! ```
 
 use ismh::{
-    ControlOutput, Controller, Exogenous, HInfController, IntegralSlidingSurface, Reference,
-    Scalar, SlidingSurface, SwitchingLaw,
+    ControlOutput, Controller, Exogenous, HInfController, IntegralSlidingSurface, LinearSystem,
+    Reference, Scalar, SlidingSurface, SwitchingLaw,
 };
-use nalgebra::{SVector, Vector1};
+use nalgebra::{SMatrix, SVector, Vector1};
 
-use crate::backstepping::Backstepping;
+use crate::backstepping::{Backstepping, DerivativeModel};
 
 /// A sliding-mode tracking controller for the flexible-joint robot, generic over the
 /// reference `R` and the nominal feedback `H`.
@@ -35,6 +35,64 @@ pub struct FjrSlidingController<T: Scalar, R, H> {
     pub nominal_from: Option<T>,
     /// The link reference q_d.
     pub reference: R,
+    /// The linear algebra of u0, ξ and ζ̇ on the error system, formed from the parts
+    /// by [`FjrSlidingController::new`] and again by every [`Controller::start`].
+    compiled: Compiled<T>,
+}
+
+/// What the error system being linear and time-invariant (\[35\]–\[36\]) lets the
+/// controller form once instead of at every evaluation.
+#[derive(Clone, Copy, Debug)]
+struct Compiled<T: Scalar> {
+    /// The error system as stored matrices (A, B, B⊥).
+    linear: LinearSystem<T, 4, 1, 1>,
+    /// K with u0 = K x, when the nominal feedback is linear on it.
+    gain: Option<SMatrix<T, 1, 4>>,
+    /// DA: ζ̇ = DA x + DB u0 \[9\].
+    da: SMatrix<T, 1, 4>,
+    /// DB: ξ = (DB)ᵀ s \[10\].
+    db: SMatrix<T, 1, 1>,
+}
+
+impl<T: Scalar> Compiled<T> {
+    fn new<H: HInfController<T, 4, 1>>(
+        backstepping: &Backstepping<T>,
+        surface: &IntegralSlidingSurface<T, 4, 1>,
+        nominal: &H,
+    ) -> Self {
+        let linear = backstepping.error_system.linear();
+        let (da, db) = surface.projections(&linear);
+        Compiled {
+            gain: nominal.linear_gain(&linear),
+            linear,
+            da,
+            db,
+        }
+    }
+}
+
+impl<T: Scalar, R, H: HInfController<T, 4, 1>> FjrSlidingController<T, R, H> {
+    /// Assembles the controller from its parts.
+    pub fn new(
+        name: impl Into<String>,
+        backstepping: Backstepping<T>,
+        surface: IntegralSlidingSurface<T, 4, 1>,
+        switching: SwitchingLaw<T, 1>,
+        nominal: H,
+        nominal_from: Option<T>,
+        reference: R,
+    ) -> Self {
+        FjrSlidingController {
+            name: name.into(),
+            compiled: Compiled::new(&backstepping, &surface, &nominal),
+            backstepping,
+            surface,
+            switching,
+            nominal,
+            nominal_from,
+            reference,
+        }
+    }
 }
 
 impl<T, R, H> FjrSlidingController<T, R, H>
@@ -44,7 +102,7 @@ where
     H: HInfController<T, 4, 1>,
 {
     /// The control at (t, X) with surface integral ζ.
-    #[inline]
+    #[inline(always)]
     fn control(
         &self,
         t: T,
@@ -56,17 +114,20 @@ where
         let e = self
             .backstepping
             .errors(plant, &jet, exo.unmatched[0], exo.unmatched_rate[0]);
-        let system = &self.backstepping.error_system;
+        let c = &self.compiled;
         let u0: SVector<T, 1> = if self.nominal_from.is_none_or(|t_on| t >= t_on) {
-            self.nominal.control(system, &e.x, t)
+            match &c.gain {
+                Some(k) => k * e.x,
+                None => self.nominal.control(&c.linear, &e.x, t),
+            }
         } else {
             SVector::zeros()
         };
         let s = self.surface.value(&e.x, integral);
-        let xi = self.surface.switching_direction(system, &e.x, t, &s);
+        let xi = c.db.transpose() * s;
         let u1 = self.switching.apply(&xi, &s);
         let tau = self.backstepping.nominal_torque(plant, &e) + u0[0] + u1[0];
-        let rate = self.surface.integral_rate(system, &e.x, t, &u0);
+        let rate = c.da * e.x + c.db * u0;
         (
             ControlOutput {
                 input: Vector1::new(tau),
@@ -94,6 +155,7 @@ where
     }
 
     fn start(&mut self, t0: T, x0: &SVector<T, 4>, exo: &Exogenous<T, 1, 1>) -> Self::State {
+        self.compiled = Compiled::new(&self.backstepping, &self.surface, &self.nominal);
         let jet = self.reference.jet(t0);
         let e = self
             .backstepping
@@ -102,7 +164,7 @@ where
         SVector::zeros()
     }
 
-    #[inline]
+    #[inline(always)]
     fn evaluate(
         &self,
         t: T,
@@ -113,7 +175,72 @@ where
         self.control(t, x, state, exo)
     }
 
+    fn reads_unmatched_rate(&self) -> bool {
+        self.backstepping.derivatives == DerivativeModel::Exact
+    }
+
     fn reference_name(&self) -> String {
         "q_d".into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{CaoXuFjrParams, IsmhFjrParams};
+    use ismh::{AffineSystem, SineReference};
+    use nalgebra::Vector4;
+
+    /// The stored matrices and gains give what the generic parts give on the error system
+    /// itself (with its divisions by m and J): u0 = −½Bᵀ∇V, ξ = (DB)ᵀs, ζ̇ = D(f + B u0).
+    #[test]
+    fn compiled_algebra_agrees_with_the_generic_parts() {
+        let mut c = IsmhFjrParams::<f64>::paper_sim1()
+            .build(SineReference::paper())
+            .unwrap();
+        let exo = Exogenous {
+            matched: Vector1::new(1.0),
+            unmatched: Vector1::new(0.3),
+            unmatched_rate: Vector1::new(-0.2),
+        };
+        c.start(0.0, &Vector4::new(0.1, 0.0, -0.1, 0.2), &exo);
+        let system = c.backstepping.error_system;
+        let lin = system.linear();
+        for x in [
+            Vector4::new(0.3, -0.2, 0.1, 0.5),
+            Vector4::new(-1.0, 2.0, 0.7, -3.0),
+        ] {
+            assert!((lin.drift(&x, 0.0) - system.drift(&x, 0.0)).amax() < 1e-12);
+        }
+        for (t, x, zeta) in [
+            (0.0, Vector4::new(0.0, 0.0, 0.0, 0.0), 0.0),
+            (0.7, Vector4::new(0.2, -0.5, 0.4, 1.5), 0.03),
+            (2.9, Vector4::new(-0.4, 1.1, -0.9, -2.0), -0.2),
+        ] {
+            let (out, rate) = c.evaluate(t, &x, &Vector1::new(zeta), &exo);
+            let e = out.error;
+            let u0: SVector<f64, 1> = c.nominal.control(&system, &e, t);
+            let s = c.surface.value(&e, &Vector1::new(zeta));
+            let xi = c.surface.switching_direction(&system, &e, t, &s);
+            let rate_generic = c.surface.integral_rate(&system, &e, t, &u0);
+            let scale = 1.0 + u0[0].abs() + rate_generic[0].abs();
+            assert!((out.nominal - u0).amax() <= 1e-13 * scale, "u0 at t = {t}");
+            assert!(
+                (rate - rate_generic).amax() <= 1e-13 * scale,
+                "ζ̇ at t = {t}"
+            );
+            assert_eq!(out.switching, c.switching.apply(&xi, &s), "u1 at t = {t}");
+        }
+        // Cao–Xu has no nominal feedback: u0 = 0 everywhere.
+        let cx = CaoXuFjrParams::<f64>::paper_sim1()
+            .build(SineReference::paper())
+            .unwrap();
+        let (out, _) = cx.evaluate(
+            0.4,
+            &Vector4::new(0.2, 0.1, 0.0, 0.3),
+            &Vector1::new(0.0),
+            &exo,
+        );
+        assert_eq!(out.nominal, Vector1::new(0.0));
     }
 }

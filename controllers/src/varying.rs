@@ -212,6 +212,10 @@ where
         &self.name
     }
 
+    fn reads_unmatched_rate(&self) -> bool {
+        self.backstepping.derivatives == DerivativeModel::Exact
+    }
+
     fn start(&mut self, t0: T, x0: &SVector<T, 4>, exo: &Exogenous<T, 1, 1>) -> Self::State {
         let jet = self.reference.jet(t0);
         let e = self

@@ -83,7 +83,9 @@ where
     F: FnMut(T, &S) -> S,
     A: FnOnce(&mut F, T, T, &S, T) -> S,
 {
-    require_positive(STEP_PARAM, step)?;
+    if !(step > 0.0 && step.is_finite()) {
+        require_positive(STEP_PARAM, step)?;
+    }
     let t0 = *t;
     if !crate::greater(t_end, t0) {
         return Err(Error::Config(format!(

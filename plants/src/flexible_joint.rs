@@ -121,6 +121,29 @@ impl<T: Scalar> AffineSystem<T, 4, 1, 1> for FlexibleJointRobot<T> {
         Vector4::new(T::zero(), T::one() / self.params.m, T::zero(), T::zero())
     }
 
+    /// \[28\]–\[29\] solved for the accelerations: m q̈ = −g sin q − k(q − θ) + w_u,
+    /// J θ̈ = k(q − θ) + τ + w_m (the same right-hand side as f + B(u + w_m) + B⊥ w_u,
+    /// without forming B and B⊥).
+    #[inline]
+    fn dynamics(
+        &self,
+        x: &SVector<T, 4>,
+        _t: T,
+        u: &SVector<T, 1>,
+        w_m: &SVector<T, 1>,
+        w_u: &SVector<T, 1>,
+    ) -> SVector<T, 4> {
+        let FjrParameters { m, k, j, g } = self.params;
+        let (q, q_dot, theta, theta_dot) = (x[0], x[1], x[2], x[3]);
+        let spring = k * (q - theta);
+        Vector4::new(
+            q_dot,
+            (w_u[0] - g * q.sin() - spring) / m,
+            theta_dot,
+            (spring + (u[0] + w_m[0])) / j,
+        )
+    }
+
     fn state_name(&self, i: usize) -> String {
         ["q", "q_dot", "theta", "theta_dot"]
             .get(i)
