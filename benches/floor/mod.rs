@@ -402,28 +402,60 @@ pub enum Grid {
     /// `t_i = i·h` (the horizon should be a multiple of h): the cheapest, what a
     /// hand-written loop does. The bound of the benchmarks.
     Uniform,
-    /// The framework's fixed-step driver (`integrators/src/fixed.rs`): every step aims at
-    /// the next output time and, when the time left is a whole number n of steps,
-    /// takes (t_out − t)/n, so it lands exactly on each output time. Same time grid as
-    /// the framework to the last bit; costs two divisions and a rounding per step.
+    /// The framework's fixed-step driver (`integrators/src/fixed.rs`): towards each
+    /// output time it plans n steps of h' = (t_out − t)/n when the time left is a whole
+    /// number n of steps, so it lands exactly on each output time, and the i-th step
+    /// ends at t + i·h'. Same time grid as the framework to the last bit.
     LandOnOutputs,
 }
 
-/// The step the framework's fixed-step driver takes from `t` towards `t_end`.
-#[inline(always)]
-fn framework_step(step: f64, t: f64, t_end: f64) -> (f64, f64) {
-    let remaining = t_end - t;
-    let ratio = remaining / step;
-    let whole = ratio.round();
-    let nearly_whole = whole >= 1.0 && (ratio - whole).abs() <= whole * 1e-6;
-    let steps_left = if nearly_whole { whole } else { ratio.ceil() };
-    if steps_left <= 1.0 || t + step >= t_end {
-        (remaining, t_end)
-    } else if nearly_whole {
-        let h = remaining / whole;
-        (h, t + h)
-    } else {
-        (step, t + step)
+/// The framework's fixed-step plan towards one output time (`integrators/src/fixed.rs`):
+/// n steps of h', the i-th ending at start + i·h', the last exactly at `end`.
+#[derive(Clone, Copy)]
+struct Segment {
+    start: f64,
+    end: f64,
+    h: f64,
+    n: u64,
+    taken: u64,
+}
+
+impl Segment {
+    fn plan(step: f64, t0: f64, t_end: f64) -> Self {
+        let remaining = t_end - t0;
+        let ratio = remaining / step;
+        let whole = ratio.round();
+        let nearly_whole = whole >= 1.0 && (ratio - whole).abs() <= whole * 1e-6;
+        let (h, n) = if nearly_whole {
+            (remaining / whole, whole)
+        } else {
+            (step, ratio.ceil())
+        };
+        let n = if t0 + h >= t_end {
+            1
+        } else {
+            n.max(1.0) as u64
+        };
+        Segment {
+            start: t0,
+            end: t_end,
+            h,
+            n,
+            taken: 0,
+        }
+    }
+
+    #[inline(always)]
+    fn time(&self, i: u64) -> f64 {
+        if i >= self.n {
+            return self.end;
+        }
+        let t = self.start + self.h * i as f64;
+        if t < self.end {
+            t
+        } else {
+            self.end
+        }
     }
 }
 
@@ -465,6 +497,7 @@ pub fn simulate_on(
     let mut next_output: u64 = 1;
     let mut t = 0.0;
     let mut steps: u64 = 0;
+    let mut segment: Option<Segment> = None;
     for i in 0..n {
         if t >= horizon {
             break;
@@ -477,7 +510,14 @@ pub fn simulate_on(
             }
             Grid::LandOnOutputs => {
                 let target = (next_output as f64 * output_interval).min(horizon);
-                framework_step(step, t, target)
+                let mut seg = match segment {
+                    Some(seg) if seg.end == target => seg,
+                    _ => Segment::plan(step, t, target),
+                };
+                seg.taken += 1;
+                let t_new = seg.time(seg.taken);
+                segment = if t_new == target { None } else { Some(seg) };
+                (t_new - t, t_new)
             }
         };
         steps += 1;

@@ -153,10 +153,13 @@ where
     H: HInfController<T, N, M>,
 {
     type State = SVector<T, M>;
+    type TimeTerms = ();
 
     fn name(&self) -> &str {
         &self.name
     }
+
+    fn time_terms(&self, _t: T) {}
 
     fn start(&mut self, _t0: T, x0: &SVector<T, N>, _exo: &Exogenous<T, M, P>) -> Self::State {
         let e0 = x0 - self.system.setpoint;

@@ -106,14 +106,14 @@ where
     fn control(
         &self,
         t: T,
+        jet: &[T; 5],
         plant: &SVector<T, 4>,
         integral: &SVector<T, 1>,
         exo: &Exogenous<T, 1, 1>,
     ) -> (ControlOutput<T, 4, 1>, SVector<T, 1>) {
-        let jet = self.reference.jet(t);
         let e = self
             .backstepping
-            .errors(plant, &jet, exo.unmatched[0], exo.unmatched_rate[0]);
+            .errors(plant, jet, exo.unmatched[0], exo.unmatched_rate[0]);
         let c = &self.compiled;
         let u0: SVector<T, 1> = if self.nominal_from.is_none_or(|t_on| t >= t_on) {
             match &c.gain {
@@ -149,9 +149,16 @@ where
     H: HInfController<T, 4, 1>,
 {
     type State = SVector<T, 1>;
+    /// The reference jet (q_d, q̇_d, q̈_d, q_d⁽³⁾, q_d⁽⁴⁾).
+    type TimeTerms = [T; 5];
 
     fn name(&self) -> &str {
         &self.name
+    }
+
+    #[inline(always)]
+    fn time_terms(&self, t: T) -> [T; 5] {
+        self.reference.jet(t)
     }
 
     fn start(&mut self, t0: T, x0: &SVector<T, 4>, exo: &Exogenous<T, 1, 1>) -> Self::State {
@@ -172,7 +179,19 @@ where
         state: &Self::State,
         exo: &Exogenous<T, 1, 1>,
     ) -> (ControlOutput<T, 4, 1>, Self::State) {
-        self.control(t, x, state, exo)
+        self.control(t, &self.reference.jet(t), x, state, exo)
+    }
+
+    #[inline(always)]
+    fn evaluate_with(
+        &self,
+        t: T,
+        jet: &[T; 5],
+        x: &SVector<T, 4>,
+        state: &Self::State,
+        exo: &Exogenous<T, 1, 1>,
+    ) -> (ControlOutput<T, 4, 1>, Self::State) {
+        self.control(t, jet, x, state, exo)
     }
 
     fn reads_unmatched_rate(&self) -> bool {

@@ -207,9 +207,15 @@ where
     V: StorageFunction<T, 4>,
 {
     type State = SVector<T, 1>;
+    /// The reference jet (q_d, q̇_d, q̈_d, q_d⁽³⁾, q_d⁽⁴⁾).
+    type TimeTerms = [T; 5];
 
     fn name(&self) -> &str {
         &self.name
+    }
+
+    fn time_terms(&self, t: T) -> [T; 5] {
+        self.reference.jet(t)
     }
 
     fn reads_unmatched_rate(&self) -> bool {
@@ -233,10 +239,21 @@ where
         integral: &Self::State,
         exo: &Exogenous<T, 1, 1>,
     ) -> (ControlOutput<T, 4, 1>, Self::State) {
-        let jet = self.reference.jet(t);
+        self.evaluate_with(t, &self.reference.jet(t), plant, integral, exo)
+    }
+
+    #[inline]
+    fn evaluate_with(
+        &self,
+        t: T,
+        jet: &[T; 5],
+        plant: &SVector<T, 4>,
+        integral: &Self::State,
+        exo: &Exogenous<T, 1, 1>,
+    ) -> (ControlOutput<T, 4, 1>, Self::State) {
         let e = self
             .backstepping
-            .errors(plant, &jet, t, exo.unmatched[0], exo.unmatched_rate[0]);
+            .errors(plant, jet, t, exo.unmatched[0], exo.unmatched_rate[0]);
         let system = &self.backstepping.error_system;
         let u0: SVector<T, 1> = self.nominal.control(system, &e.x, t);
         let s = self.surface.value(&e.x, integral);

@@ -2,10 +2,12 @@
 //! formula without error control.
 //!
 //! All three take steps of the configured size `h`. When the time left to `t_end` is,
-//! within a relative 10⁻⁶, a whole number n of steps, they take (t_end − t)/n, so an
-//! interval that is a multiple of h takes exactly n steps whatever the rounding of t;
-//! otherwise the last step before `t_end` is shortened. Either way the last step lands
-//! exactly on `t_end`.
+//! within a relative 10⁻⁶, a whole number n of steps, they take n steps of
+//! h' = (t_end − t)/n, so an interval that is a multiple of h takes exactly n steps
+//! whatever the rounding of t; otherwise the last step before `t_end` is shortened.
+//! Either way the last step lands exactly on `t_end`. The plan is made once per `t_end`
+//! (kept in the workspace): the i-th step of a segment starting at t_s ends at
+//! t_s + i·h', so times do not accumulate rounding from step to step.
 
 use ismh::error::require_positive;
 use ismh::{lit, to_f64, Error, Integrator, OdeState, Result, Scalar, StepStats};
@@ -16,9 +18,83 @@ use crate::tableau;
 /// Name of the step-size parameter in error messages.
 const STEP_PARAM: &str = "integrator.step";
 
-/// Scratch memory of the fixed-step methods: they carry nothing between steps.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct FixedStepWorkspace;
+/// Scratch memory of the fixed-step methods: the plan of steps towards the current
+/// `t_end` (nothing of the solution is carried between steps).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FixedStepWorkspace<T> {
+    segment: Option<Segment<T>>,
+}
+
+impl<T> Default for FixedStepWorkspace<T> {
+    fn default() -> Self {
+        FixedStepWorkspace { segment: None }
+    }
+}
+
+/// The steps planned from `start` to `end`: `n` steps of `h`, the i-th ending at
+/// start + i·h, the last exactly at `end`; `taken` of them are done.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Segment<T> {
+    start: T,
+    end: T,
+    h: T,
+    n: u64,
+    taken: u64,
+}
+
+impl<T: Scalar> Segment<T> {
+    /// Plans the steps of nominal size `step` from `t0` to `t_end > t0`.
+    fn plan(step: f64, t0: T, t_end: T) -> Self {
+        let h: T = lit(step);
+        let remaining = t_end - t0;
+        let ratio = remaining / h;
+        let whole = ratio.round();
+        let nearly_whole = whole >= T::one() && (ratio - whole).abs() <= whole * lit::<T>(1e-6);
+        let (h, n) = if nearly_whole {
+            (remaining / whole, whole)
+        } else {
+            (h, ratio.ceil())
+        };
+        let n = if t0 + h >= t_end {
+            1
+        } else {
+            to_f64(n).max(1.0) as u64
+        };
+        Segment {
+            start: t0,
+            end: t_end,
+            h,
+            n,
+            taken: 0,
+        }
+    }
+
+    /// The end of step `i` (1 ≤ i ≤ n).
+    #[inline(always)]
+    fn time(&self, i: u64) -> T {
+        if i >= self.n {
+            return self.end;
+        }
+        let t = self.start + self.h * lit::<T>(i as f64);
+        if t < self.end {
+            t
+        } else {
+            self.end
+        }
+    }
+
+    /// Whether the plan still holds for a step from `t0` towards `t_end`.
+    #[inline(always)]
+    fn continues(&self, t0: T, t_end: T) -> bool {
+        self.end == t_end
+            && self.taken < self.n
+            && (if self.taken == 0 {
+                self.start
+            } else {
+                self.time(self.taken)
+            }) == t0
+    }
+}
 
 /// Explicit (forward) Euler, order 1: `y₁ = y₀ + h f(t₀, y₀)`. One right-hand-side
 /// evaluation per step.
@@ -61,13 +137,15 @@ pub struct Dp5Fixed {
     pub step: f64,
 }
 
-/// The shared fixed-step driver: chooses `h`, lands on `t_end`, counts, checks finiteness.
+/// The shared fixed-step driver: follows (or makes) the plan towards `t_end`, counts,
+/// checks finiteness.
 ///
 /// `advance(rhs, t, t_new, y, h)` takes one step of size `h` from `(t, y)`; `t_new = t + h`
 /// is passed separately so the last step evaluates its `c = 1` stage exactly at `t_end`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn fixed_step<T, S, F, A>(
+    workspace: &mut FixedStepWorkspace<T>,
     step: f64,
     evals_per_step: u64,
     advance: A,
@@ -92,24 +170,16 @@ where
             "a step was requested towards t_end = {t_end}, which is not after t = {t0}"
         )));
     }
-    let h: T = lit(step);
-    let remaining = t_end - t0;
-    let ratio = remaining / h;
-    let whole = ratio.round();
-    let nearly_whole = whole >= T::one() && (ratio - whole).abs() <= whole * lit::<T>(1e-6);
-    let steps_left = if nearly_whole { whole } else { ratio.ceil() };
-    let (h, t_new) = if steps_left <= T::one() || t0 + h >= t_end {
-        (remaining, t_end)
-    } else if nearly_whole {
-        let h = remaining / whole;
-        (h, t0 + h)
-    } else {
-        (h, t0 + h)
+    let mut segment = match workspace.segment {
+        Some(seg) if seg.continues(t0, t_end) => seg,
+        _ => Segment::plan(step, t0, t_end),
     };
+    let t_new = segment.time(segment.taken + 1);
+    let h = t_new - t0;
     if t_new == t0 {
         return Err(Error::StepSizeUnderflow {
             t: to_f64(t0),
-            step: to_f64(h),
+            step: to_f64(segment.h),
         });
     }
     let y_new = advance(rhs, t0, t_new, y, h);
@@ -123,6 +193,8 @@ where
     }
     *y = y_new;
     *t = t_new;
+    segment.taken += 1;
+    workspace.segment = if t_new == t_end { None } else { Some(segment) };
     stats.steps_accepted += 1;
     Ok(())
 }
@@ -181,7 +253,7 @@ macro_rules! fixed_step_method {
         }
 
         impl<T: Scalar> Integrator<T> for $ty {
-            type Workspace<S: OdeState<T>> = FixedStepWorkspace;
+            type Workspace<S: OdeState<T>> = FixedStepWorkspace<T>;
 
             fn name(&self) -> &'static str {
                 $name
@@ -191,16 +263,18 @@ macro_rules! fixed_step_method {
                 $order
             }
 
-            fn workspace<S: OdeState<T>>(&self) -> Result<FixedStepWorkspace> {
+            fn workspace<S: OdeState<T>>(&self) -> Result<FixedStepWorkspace<T>> {
                 require_positive(STEP_PARAM, self.step)?;
-                Ok(FixedStepWorkspace)
+                Ok(FixedStepWorkspace::default())
             }
 
-            fn restart<S: OdeState<T>>(&self, _workspace: &mut FixedStepWorkspace) {}
+            fn restart<S: OdeState<T>>(&self, workspace: &mut FixedStepWorkspace<T>) {
+                workspace.segment = None;
+            }
 
             fn step<S, F>(
                 &self,
-                _workspace: &mut FixedStepWorkspace,
+                workspace: &mut FixedStepWorkspace<T>,
                 rhs: &mut F,
                 t: &mut T,
                 y: &mut S,
@@ -212,6 +286,7 @@ macro_rules! fixed_step_method {
                 F: FnMut(T, &S) -> S,
             {
                 fixed_step(
+                    workspace,
                     self.step,
                     $evals,
                     $advance::<T, S, F>,

@@ -55,6 +55,16 @@ pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> 
     /// For ISM this fixes x(t0) so that s(t0) = 0 (spec \[9\]).
     fn start(&mut self, t0: T, x0: &SVector<T, N>, exogenous: &Exogenous<T, M, P>) -> Self::State;
 
+    /// What the controller computes from the time alone, e.g. its reference and the
+    /// reference's derivatives (use `()` for nothing). The simulator computes it once per
+    /// distinct time and passes it to [`Controller::evaluate_with`], so right-hand-side
+    /// stages that share a time (RK4's two midpoint stages, a step's last stage and its
+    /// end) share it.
+    type TimeTerms: Copy;
+
+    /// The time terms at t (for `TimeTerms = ()`: `fn time_terms(&self, _: T) {}`).
+    fn time_terms(&self, t: T) -> Self::TimeTerms;
+
     /// The control at (t, x) and the rate of the internal state.
     fn evaluate(
         &self,
@@ -63,6 +73,23 @@ pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> 
         state: &Self::State,
         exogenous: &Exogenous<T, M, P>,
     ) -> (ControlOutput<T, N, M>, Self::State);
+
+    /// [`Controller::evaluate`] with the time terms already computed:
+    /// `evaluate_with(t, &self.time_terms(t), …)` must equal `evaluate(t, …)`. The default
+    /// ignores `terms` and calls `evaluate`; a controller with time terms implements this
+    /// and defines `evaluate` through it.
+    #[inline]
+    fn evaluate_with(
+        &self,
+        t: T,
+        terms: &Self::TimeTerms,
+        x: &SVector<T, N>,
+        state: &Self::State,
+        exogenous: &Exogenous<T, M, P>,
+    ) -> (ControlOutput<T, N, M>, Self::State) {
+        let _ = terms;
+        self.evaluate(t, x, state, exogenous)
+    }
 
     /// Whether [`Controller::evaluate`] reads `exogenous.unmatched_rate` (ẇ_u), as an
     /// oracle option may. When `false` the simulator does not compute ẇ_u and passes

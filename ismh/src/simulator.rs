@@ -268,6 +268,8 @@ pub struct RunBuffers<T: Scalar, const N: usize, const M: usize, const P: usize>
 /// struct Pd;
 /// impl Controller<f64, 2, 1, 1> for Pd {
 ///     type State = SVector<f64, 0>;
+///     type TimeTerms = ();
+///     fn time_terms(&self, _: f64) {}
 ///     fn name(&self) -> &str { "pd" }
 ///     fn start(&mut self, _: f64, _: &SVector<f64, 2>, _: &Exogenous<f64, 1, 1>) -> Self::State { SVector::zeros() }
 ///     fn evaluate(&self, _: f64, x: &SVector<f64, 2>, _: &Self::State, _: &Exogenous<f64, 1, 1>)
@@ -534,20 +536,22 @@ where
         // The controller evaluation of the last step end: a one-step method's next first
         // stage asks for exactly that point, so it is served from here (bit-identical).
         let step_end = StepEnd::<T, C::State, N, M, P>::default();
-        // The disturbances are functions of time: RK stages that share a time (RK4's
-        // two midpoint stages, a step's last stage and its end) share one evaluation.
-        let exo_at: Cell<Option<(T, Exogenous<T, M, P>)>> = Cell::new(None);
-        let disturbances = |t: T| match exo_at.get() {
-            Some((te, exo)) if te == t => exo,
+        // The disturbances and the controller's time terms are functions of time: RK
+        // stages that share a time (RK4's two midpoint stages, a step's last stage and its
+        // end) share one evaluation.
+        let time_at: Cell<Option<TimeEvaluation<T, C::TimeTerms, M, P>>> = Cell::new(None);
+        let at_time = |t: T| match time_at.get() {
+            Some(e) if e.t == t => (e.exo, e.terms),
             _ => {
                 let exo = exogenous(matched, unmatched, t, with_rate);
-                exo_at.set(Some((t, exo)));
-                exo
+                let terms = controller.time_terms(t);
+                time_at.set(Some(TimeEvaluation { t, exo, terms }));
+                (exo, terms)
             }
         };
         let evaluate = |t: T, y: &Augmented<SVector<T, N>, C::State>| {
-            let exo = disturbances(t);
-            let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
+            let (exo, terms) = at_time(t);
+            let (out, rate) = controller.evaluate_with(t, &terms, &y.plant, &y.controller, &exo);
             Evaluation {
                 t,
                 y: *y,
@@ -573,8 +577,9 @@ where
             match step_end.at(t, y) {
                 Some(e) => derivative(t, y, &e.exo, &e.out, e.rate),
                 None => {
-                    let exo = disturbances(t);
-                    let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
+                    let (exo, terms) = at_time(t);
+                    let (out, rate) =
+                        controller.evaluate_with(t, &terms, &y.plant, &y.controller, &exo);
                     derivative(t, y, &exo, &out, rate)
                 }
             }
@@ -761,6 +766,14 @@ where
             SVector::zeros()
         },
     }
+}
+
+/// What a continuous run evaluates once per distinct time.
+#[derive(Clone, Copy)]
+struct TimeEvaluation<T: Scalar, R, const M: usize, const P: usize> {
+    t: T,
+    exo: Exogenous<T, M, P>,
+    terms: R,
 }
 
 /// The state a continuous run integrates: the plant's and the controller's.
