@@ -13,7 +13,7 @@
 //! (PI) step-size control, K. Gustafsson, ACM TOMS 17 (1991) 533–554.
 
 use ismh::error::require_positive;
-use ismh::{lit, to_f64, Error, Integrator, OdeState, Result, Scalar, StepStats};
+use ismh::{lit, to_f64, Error, Integrator, OdeState, Result, RightHandSide, Scalar, StepStats};
 use serde::{Deserialize, Serialize};
 
 use crate::tableau::{self, combine, D, E, STAGES};
@@ -270,7 +270,7 @@ impl Dopri5 {
     where
         T: Scalar,
         S: OdeState<T>,
-        F: FnMut(T, &S) -> S,
+        F: RightHandSide<T, S>,
     {
         let (mut dnf, mut dny) = (T::zero(), T::zero());
         for i in 0..S::DIM {
@@ -285,7 +285,7 @@ impl Dopri5 {
             (dny / dnf).sqrt() * lit::<T>(0.01)
         };
         h = h.min(hmax);
-        let f1 = rhs(t + h, &y.add_scaled(h, f0));
+        let f1 = rhs.eval(t + h, &y.add_scaled(h, f0));
         stats.rhs_evals += 1;
         let mut der2 = T::zero();
         for i in 0..S::DIM {
@@ -409,7 +409,7 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
     ) -> Result<()>
     where
         S: OdeState<T>,
-        F: FnMut(T, &S) -> S,
+        F: RightHandSide<T, S>,
     {
         let t0 = *t;
         if !crate::greater(t_end, t0) {
@@ -437,7 +437,7 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
         let limit = |h: T| hmax.map_or(h, |m| h.min(m));
 
         if !ws.k1_valid {
-            ws.k1 = rhs(t0, y);
+            ws.k1 = rhs.eval(t0, y);
             stats.rhs_evals += 1;
             if !ws.k1.is_finite() {
                 return Err(Error::NonFinite {
@@ -484,7 +484,7 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
 
             let stages = tableau::stages(rhs, t0, t_new, y, h, ws.k1);
             let y_new = stages.y_new;
-            let k7 = rhs(t_new, &y_new);
+            let k7 = rhs.eval(t_new, &y_new);
             stats.rhs_evals += 6;
             let k: [S; STAGES] = [
                 stages.k[0],

@@ -10,7 +10,7 @@
 //! t_s + i·h', so times do not accumulate rounding from step to step.
 
 use ismh::error::require_positive;
-use ismh::{lit, to_f64, Error, Integrator, OdeState, Result, Scalar, StepStats};
+use ismh::{lit, to_f64, Error, Integrator, OdeState, Result, RightHandSide, Scalar, StepStats};
 use serde::{Deserialize, Serialize};
 
 use crate::tableau;
@@ -140,7 +140,8 @@ pub struct Dp5Fixed {
 /// The shared fixed-step driver: follows (or makes) the plan towards `t_end`, counts,
 /// checks finiteness.
 ///
-/// `advance(rhs, t, t_new, y, h)` takes one step of size `h` from `(t, y)`; `t_new = t + h`
+/// `advance(rhs, k1, t, t_new, y, h)` takes one step of size `h` from `(t, y)` with first
+/// stage `k1 = f(t, y)` (evaluated here, or the caller's for `step_from`); `t_new = t + h`
 /// is passed separately so the last step evaluates its `c = 1` stage exactly at `t_end`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -150,6 +151,7 @@ fn fixed_step<T, S, F, A>(
     evals_per_step: u64,
     advance: A,
     rhs: &mut F,
+    first: Option<&S>,
     t: &mut T,
     y: &mut S,
     t_end: T,
@@ -158,8 +160,8 @@ fn fixed_step<T, S, F, A>(
 where
     T: Scalar,
     S: OdeState<T>,
-    F: FnMut(T, &S) -> S,
-    A: FnOnce(&mut F, T, T, &S, T) -> S,
+    F: RightHandSide<T, S>,
+    A: FnOnce(&mut F, S, T, T, &S, T) -> S,
 {
     if !(step > 0.0 && step.is_finite()) {
         require_positive(STEP_PARAM, step)?;
@@ -182,7 +184,11 @@ where
             step: to_f64(segment.h),
         });
     }
-    let y_new = advance(rhs, t0, t_new, y, h);
+    let k1 = match first {
+        Some(f) => *f,
+        None => rhs.eval(t0, y),
+    };
+    let y_new = advance(rhs, k1, t0, t_new, y, h);
     stats.rhs_evals += evals_per_step;
     if !y_new.is_finite() {
         return Err(Error::NonFinite {
@@ -199,27 +205,26 @@ where
     Ok(())
 }
 
-fn euler_advance<T, S, F>(rhs: &mut F, t: T, _t_new: T, y: &S, h: T) -> S
+fn euler_advance<T, S, F>(_rhs: &mut F, k1: S, _t: T, _t_new: T, y: &S, h: T) -> S
 where
     T: Scalar,
     S: OdeState<T>,
-    F: FnMut(T, &S) -> S,
+    F: RightHandSide<T, S>,
 {
-    y.add_scaled(h, &rhs(t, y))
+    y.add_scaled(h, &k1)
 }
 
-fn rk4_advance<T, S, F>(rhs: &mut F, t: T, t_new: T, y: &S, h: T) -> S
+fn rk4_advance<T, S, F>(rhs: &mut F, k1: S, t: T, t_new: T, y: &S, h: T) -> S
 where
     T: Scalar,
     S: OdeState<T>,
-    F: FnMut(T, &S) -> S,
+    F: RightHandSide<T, S>,
 {
     let half = h * lit::<T>(0.5);
     let t_mid = t + half;
-    let k1 = rhs(t, y);
-    let k2 = rhs(t_mid, &y.add_scaled(half, &k1));
-    let k3 = rhs(t_mid, &y.add_scaled(half, &k2));
-    let k4 = rhs(t_new, &y.add_scaled(h, &k3));
+    let k2 = rhs.eval(t_mid, &y.add_scaled(half, &k1));
+    let k3 = rhs.eval(t_mid, &y.add_scaled(half, &k2));
+    let k4 = rhs.eval(t_new, &y.add_scaled(h, &k3));
     let two = lit::<T>(2.0);
     let sum = k1
         .add_scaled(two, &k2)
@@ -228,13 +233,12 @@ where
     y.add_scaled(h / lit::<T>(6.0), &sum)
 }
 
-fn dp5_advance<T, S, F>(rhs: &mut F, t: T, t_new: T, y: &S, h: T) -> S
+fn dp5_advance<T, S, F>(rhs: &mut F, k1: S, t: T, t_new: T, y: &S, h: T) -> S
 where
     T: Scalar,
     S: OdeState<T>,
-    F: FnMut(T, &S) -> S,
+    F: RightHandSide<T, S>,
 {
-    let k1 = rhs(t, y);
     tableau::stages(rhs, t, t_new, y, h, k1).y_new
 }
 
@@ -283,7 +287,7 @@ macro_rules! fixed_step_method {
             ) -> Result<()>
             where
                 S: OdeState<T>,
-                F: FnMut(T, &S) -> S,
+                F: RightHandSide<T, S>,
             {
                 fixed_step(
                     workspace,
@@ -291,6 +295,35 @@ macro_rules! fixed_step_method {
                     $evals,
                     $advance::<T, S, F>,
                     rhs,
+                    None,
+                    t,
+                    y,
+                    t_end,
+                    stats,
+                )
+            }
+
+            fn step_from<S, F>(
+                &self,
+                workspace: &mut FixedStepWorkspace<T>,
+                rhs: &mut F,
+                first: &S,
+                t: &mut T,
+                y: &mut S,
+                t_end: T,
+                stats: &mut StepStats,
+            ) -> Result<()>
+            where
+                S: OdeState<T>,
+                F: RightHandSide<T, S>,
+            {
+                fixed_step(
+                    workspace,
+                    self.step,
+                    $evals,
+                    $advance::<T, S, F>,
+                    rhs,
+                    Some(first),
                     t,
                     y,
                     t_end,

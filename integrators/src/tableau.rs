@@ -12,7 +12,7 @@
 //! and the subroutine `CDOPRI` of Hairer's `dopri5.f` (error weights `E1..E7`, dense
 //! output `D1..D7`).
 
-use ismh::{lit, OdeState, Scalar};
+use ismh::{lit, OdeState, RightHandSide, Scalar};
 
 /// Number of stages (the seventh is first-same-as-last: it is the next step's first).
 pub const STAGES: usize = 7;
@@ -117,7 +117,7 @@ pub(crate) fn stages<T, S, F>(rhs: &mut F, t: T, t_new: T, y: &S, h: T, k1: S) -
 where
     T: Scalar,
     S: OdeState<T>,
-    F: FnMut(T, &S) -> S,
+    F: RightHandSide<T, S>,
 {
     let mut k = [k1; STAGES - 1];
     for i in 1..STAGES - 1 {
@@ -127,7 +127,7 @@ where
         } else {
             t + lit::<T>(C[i]) * h
         };
-        k[i] = rhs(t_i, &y.add_scaled(h, &increment));
+        k[i] = rhs.eval(t_i, &y.add_scaled(h, &increment));
     }
     let y_new = y.add_scaled(h, &combine(&B[..STAGES - 1], &k));
     Stages { k, y_new }

@@ -19,6 +19,23 @@ pub struct StepStats {
     pub steps_rejected: u64,
 }
 
+/// The right-hand side f of ẏ = f(t, y), as an integrator evaluates it.
+///
+/// Every closure `FnMut(T, &S) -> S` is one. The simulator's closed loop implements it
+/// directly, so that its evaluation is compiled into each stage of the integrator (as a
+/// hand-written loop would be) instead of being called.
+pub trait RightHandSide<T, S> {
+    /// f(t, y).
+    fn eval(&mut self, t: T, y: &S) -> S;
+}
+
+impl<T, S, F: FnMut(T, &S) -> S> RightHandSide<T, S> for F {
+    #[inline(always)]
+    fn eval(&mut self, t: T, y: &S) -> S {
+        self(t, y)
+    }
+}
+
 /// A one-step ODE integrator for `ẏ = rhs(t, y)`.
 pub trait Integrator<T: Scalar> {
     /// Per-run scratch memory (cached derivatives, step-size history, dense output).
@@ -55,7 +72,34 @@ pub trait Integrator<T: Scalar> {
     ) -> Result<()>
     where
         S: OdeState<T>,
-        F: FnMut(T, &S) -> S;
+        F: RightHandSide<T, S>;
+
+    /// [`Integrator::step`] when the caller already knows `first = rhs(t, y)` (a simulator
+    /// evaluates the closed loop at every step end anyway): methods whose first stage is
+    /// f(t, y) take it instead of evaluating it again, and count it among the step's
+    /// right-hand-side evaluations. `first` must be exactly `rhs(t, y)`. The default
+    /// ignores it.
+    ///
+    /// # Errors
+    /// As [`Integrator::step`].
+    #[allow(clippy::too_many_arguments)]
+    fn step_from<S, F>(
+        &self,
+        workspace: &mut Self::Workspace<S>,
+        rhs: &mut F,
+        first: &S,
+        t: &mut T,
+        y: &mut S,
+        t_end: T,
+        stats: &mut StepStats,
+    ) -> Result<()>
+    where
+        S: OdeState<T>,
+        F: RightHandSide<T, S>,
+    {
+        let _ = first;
+        self.step(workspace, rhs, t, y, t_end, stats)
+    }
 
     /// `true` when [`Integrator::interpolate`] gives values inside the last step.
     fn has_dense_output(&self) -> bool {

@@ -84,7 +84,7 @@ pub use hinf::{
     hji_residual, HInfController, HjiTerms, NonlinearHInf, PerformanceOutput, QuadraticStorage,
     StorageFunction, WeightedStateOutput, ZeroFeedback,
 };
-pub use integrator::{integrate, Integrator, StepStats};
+pub use integrator::{integrate, Integrator, RightHandSide, StepStats};
 pub use linearize::{Linearizable, Linearization};
 pub use metrics::{ErrorMetrics, Metrics, MetricsAccumulator};
 pub use periodic::HarmonicQuadraticStorage;

@@ -21,7 +21,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::{
     to_f64, Actuator, AffineSystem, Augmented, ControlOutput, Controller, Error, Exogenous,
-    Integrator, Metrics, MetricsAccumulator, OdeState, Result, Scalar, StepStats, VectorSignal,
+    Integrator, Metrics, MetricsAccumulator, OdeState, Result, RightHandSide, Scalar, StepStats,
+    VectorSignal,
 };
 
 /// The most samples a run records (the trajectory is allocated before the run starts).
@@ -286,11 +287,11 @@ pub struct RunBuffers<T: Scalar, const N: usize, const M: usize, const P: usize>
 ///     fn order(&self) -> u32 { 1 }
 ///     fn workspace<S: OdeState<f64>>(&self) -> Result<()> { Ok(()) }
 ///     fn restart<S: OdeState<f64>>(&self, _: &mut ()) {}
-///     fn step<S: OdeState<f64>, F: FnMut(f64, &S) -> S>(&self, _: &mut (), f: &mut F, t: &mut f64,
+///     fn step<S: OdeState<f64>, F: RightHandSide<f64, S>>(&self, _: &mut (), f: &mut F, t: &mut f64,
 ///         y: &mut S, t_end: f64, stats: &mut StepStats) -> Result<()> {
 ///         let last = t_end - *t <= self.0 * (1.0 + 1e-9); // land exactly on t_end
 ///         let h = if last { t_end - *t } else { self.0 };
-///         *y = y.add_scaled(h, &f(*t, y));
+///         *y = y.add_scaled(h, &f.eval(*t, y));
 ///         *t = if last { t_end } else { *t + h };
 ///         stats.rhs_evals += 1; stats.steps_accepted += 1; Ok(())
 ///     }
@@ -532,57 +533,14 @@ where
         let actuator = &options.actuator;
         let bound = options.state_bound;
         let names = |i: usize| plant.state_name(i);
-        let with_rate = controller.reads_unmatched_rate();
-        // The controller evaluation of the last step end: a one-step method's next first
-        // stage asks for exactly that point, so it is served from here (bit-identical).
-        let step_end = StepEnd::<T, C::State, N, M, P>::default();
-        // The disturbances and the controller's time terms are functions of time: RK
-        // stages that share a time (RK4's two midpoint stages, a step's last stage and its
-        // end) share one evaluation.
-        let time_at: Cell<Option<TimeEvaluation<T, C::TimeTerms, M, P>>> = Cell::new(None);
-        let at_time = |t: T| match time_at.get() {
-            Some(e) if e.t == t => (e.exo, e.terms),
-            _ => {
-                let exo = exogenous(matched, unmatched, t, with_rate);
-                let terms = controller.time_terms(t);
-                time_at.set(Some(TimeEvaluation { t, exo, terms }));
-                (exo, terms)
-            }
-        };
-        let evaluate = |t: T, y: &Augmented<SVector<T, N>, C::State>| {
-            let (exo, terms) = at_time(t);
-            let (out, rate) = controller.evaluate_with(t, &terms, &y.plant, &y.controller, &exo);
-            Evaluation {
-                t,
-                y: *y,
-                exo,
-                out,
-                rate,
-            }
-        };
-        let derivative = |t: T,
-                          y: &LoopState<T, C::State, N>,
-                          exo: &Exogenous<T, M, P>,
-                          out: &ControlOutput<T, N, M>,
-                          rate: C::State| {
-            let (u, _) = actuator.apply(&out.input);
-            Augmented {
-                plant: plant.dynamics(&y.plant, t, &u, &exo.matched, &exo.unmatched),
-                controller: rate,
-            }
-        };
-        let mut rhs = |t: T, y: &LoopState<T, C::State, N>| {
-            // Two arms, so that the plant and the controller evaluated together can share
-            // common subexpressions (e.g. sin q).
-            match step_end.at(t, y) {
-                Some(e) => derivative(t, y, &e.exo, &e.out, e.rate),
-                None => {
-                    let (exo, terms) = at_time(t);
-                    let (out, rate) =
-                        controller.evaluate_with(t, &terms, &y.plant, &y.controller, &exo);
-                    derivative(t, y, &exo, &out, rate)
-                }
-            }
+        let mut closed_loop = ClosedLoop {
+            plant,
+            controller,
+            actuator,
+            matched,
+            unmatched,
+            with_rate: controller.reads_unmatched_rate(),
+            time_at: Cell::new(None),
         };
         let observe = |e: &Evaluation<T, C::State, N, M, P>| {
             let (input, command) = actuator.apply(&e.out.input);
@@ -602,11 +560,12 @@ where
             plant: self.initial_state,
             controller: state0,
         };
-        let first = evaluate(t, &y);
-        step_end.set(first);
-        let first = observe(&first)?;
+        let e = closed_loop.evaluate(t, &y);
+        let first = observe(&e)?;
         rec.step(&first);
         rec.output_due(&first);
+        // The step-end evaluation gives the next step's first stage f(t, y).
+        let mut derivative = closed_loop.derivative(t, &y, &e.exo, &e.out, e.rate);
         let dense = integrator.has_dense_output();
         while t < options.end {
             let target = if dense {
@@ -615,15 +574,23 @@ where
                 rec.next_output_time().min(options.end)
             };
             integrator
-                .step(&mut workspace, &mut rhs, &mut t, &mut y, target, stats)
+                .step_from(
+                    &mut workspace,
+                    &mut closed_loop,
+                    &derivative,
+                    &mut t,
+                    &mut y,
+                    target,
+                    stats,
+                )
                 .map_err(|e| stopped(e, t, &y.plant))?;
-            let end = evaluate(t, &y);
-            step_end.set(end);
-            let now = observe(&end)?;
+            let e = closed_loop.evaluate(t, &y);
+            let now = observe(&e)?;
+            derivative = closed_loop.derivative(t, &y, &e.exo, &e.out, e.rate);
             rec.step(&now);
             if dense {
                 rec.interpolated_outputs(integrator, &workspace, t, |tk, yk| {
-                    observe(&evaluate(tk, yk))
+                    observe(&closed_loop.evaluate(tk, yk))
                 })?;
             }
             rec.output_due(&now);
@@ -768,6 +735,105 @@ where
     }
 }
 
+/// The continuous closed loop as the integrator evaluates it: disturbances, controller
+/// (with its integral state), actuator and plant.
+///
+/// The disturbances and the controller's time terms are evaluated once per distinct time
+/// (RK4's two midpoint stages, a step's last stage and its end share one), with
+/// bit-identical results; the evaluation at a step's end also gives the next step's
+/// first stage ([`Integrator::step_from`]).
+struct ClosedLoop<'a, T, Pl, C, Wm, Wu, const N: usize, const M: usize, const P: usize>
+where
+    T: Scalar,
+    C: Controller<T, N, M, P>,
+{
+    plant: &'a Pl,
+    controller: &'a C,
+    actuator: &'a Actuator<T>,
+    matched: &'a Wm,
+    unmatched: &'a Wu,
+    with_rate: bool,
+    time_at: Cell<Option<TimeEvaluation<T, C::TimeTerms, M, P>>>,
+}
+
+impl<T, Pl, C, Wm, Wu, const N: usize, const M: usize, const P: usize>
+    ClosedLoop<'_, T, Pl, C, Wm, Wu, N, M, P>
+where
+    T: Scalar,
+    Pl: AffineSystem<T, N, M, P>,
+    C: Controller<T, N, M, P>,
+    Wm: VectorSignal<T, M>,
+    Wu: VectorSignal<T, P>,
+{
+    /// The disturbances and the controller's time terms at t.
+    #[inline(always)]
+    fn at_time(&self, t: T) -> (Exogenous<T, M, P>, C::TimeTerms) {
+        match self.time_at.get() {
+            Some(e) if e.t == t => (e.exo, e.terms),
+            _ => {
+                let exo = exogenous(self.matched, self.unmatched, t, self.with_rate);
+                let terms = self.controller.time_terms(t);
+                self.time_at.set(Some(TimeEvaluation { t, exo, terms }));
+                (exo, terms)
+            }
+        }
+    }
+
+    /// The controller at (t, y).
+    #[inline(always)]
+    fn evaluate(&self, t: T, y: &LoopState<T, C::State, N>) -> Evaluation<T, C::State, N, M, P> {
+        let (exo, terms) = self.at_time(t);
+        let (out, rate) = self
+            .controller
+            .evaluate_with(t, &terms, &y.plant, &y.controller, &exo);
+        Evaluation {
+            t,
+            y: *y,
+            exo,
+            out,
+            rate,
+        }
+    }
+
+    /// ẏ from the controller's output at (t, y).
+    #[inline(always)]
+    fn derivative(
+        &self,
+        t: T,
+        y: &LoopState<T, C::State, N>,
+        exo: &Exogenous<T, M, P>,
+        out: &ControlOutput<T, N, M>,
+        rate: C::State,
+    ) -> LoopState<T, C::State, N> {
+        let (u, _) = self.actuator.apply(&out.input);
+        Augmented {
+            plant: self
+                .plant
+                .dynamics(&y.plant, t, &u, &exo.matched, &exo.unmatched),
+            controller: rate,
+        }
+    }
+}
+
+impl<T, Pl, C, Wm, Wu, const N: usize, const M: usize, const P: usize>
+    RightHandSide<T, LoopState<T, C::State, N>> for ClosedLoop<'_, T, Pl, C, Wm, Wu, N, M, P>
+where
+    T: Scalar,
+    Pl: AffineSystem<T, N, M, P>,
+    C: Controller<T, N, M, P>,
+    Wm: VectorSignal<T, M>,
+    Wu: VectorSignal<T, P>,
+{
+    #[inline(always)]
+    fn eval(&mut self, t: T, y: &LoopState<T, C::State, N>) -> LoopState<T, C::State, N> {
+        let (exo, terms) = self.at_time(t);
+        let (out, rate) = self
+            .controller
+            .evaluate_with(t, &terms, &y.plant, &y.controller, &exo);
+        self.derivative(t, y, &exo, &out, rate)
+    }
+}
+
 /// What a continuous run evaluates once per distinct time.
 #[derive(Clone, Copy)]
 struct TimeEvaluation<T: Scalar, R, const M: usize, const P: usize> {
@@ -787,44 +853,6 @@ struct Evaluation<T: Scalar, S, const N: usize, const M: usize, const P: usize> 
     exo: Exogenous<T, M, P>,
     out: ControlOutput<T, N, M>,
     rate: S,
-}
-
-/// The last step-end evaluation of a continuous run. The key is kept apart from the
-/// payload, so that a miss (every stage but a step's first) copies only the key.
-struct StepEnd<T: Scalar, S, const N: usize, const M: usize, const P: usize> {
-    at: Cell<Option<(T, LoopState<T, S, N>)>>,
-    evaluation: Cell<Option<Evaluation<T, S, N, M, P>>>,
-}
-
-impl<T: Scalar, S, const N: usize, const M: usize, const P: usize> Default
-    for StepEnd<T, S, N, M, P>
-{
-    fn default() -> Self {
-        StepEnd {
-            at: Cell::new(None),
-            evaluation: Cell::new(None),
-        }
-    }
-}
-
-impl<T: Scalar, S: OdeState<T>, const N: usize, const M: usize, const P: usize>
-    StepEnd<T, S, N, M, P>
-{
-    /// The evaluation at exactly (t, y), if it is the one kept.
-    #[inline(always)]
-    fn at(&self, t: T, y: &LoopState<T, S, N>) -> Option<Evaluation<T, S, N, M, P>> {
-        match self.at.get() {
-            Some((te, ye)) if te == t && ye == *y => self.evaluation.get(),
-            _ => None,
-        }
-    }
-
-    /// Keeps `e`.
-    #[inline(always)]
-    fn set(&self, e: Evaluation<T, S, N, M, P>) {
-        self.at.set(Some((e.t, e.y)));
-        self.evaluation.set(Some(e));
-    }
 }
 
 /// The closed loop at one instant, as the figures of merit read it; becomes a [`Sample`]
