@@ -403,16 +403,15 @@ fn trial_errors<const D: usize>(
     let mut k = [SVector::<f64, D>::zeros(); STAGES];
     k[0] = rhs(t, y);
     for i in 1..STAGES - 1 {
-        let inc = (0..i)
+        let y_i = (0..i)
             .filter(|&j| A[i][j] != 0.0)
-            .fold(SVector::zeros(), |acc, j| acc + k[j] * A[i][j]);
+            .fold(*y, |acc, j| acc + k[j] * (h * A[i][j]));
         let t_i = if C[i] == 1.0 { t_new } else { t + C[i] * h };
-        k[i] = rhs(t_i, &(y + inc * h));
+        k[i] = rhs(t_i, &y_i);
     }
-    let sum_b = (0..STAGES - 1)
+    let y_new = (0..STAGES - 1)
         .filter(|&j| B[j] != 0.0)
-        .fold(SVector::zeros(), |acc, j| acc + k[j] * B[j]);
-    let y_new = y + sum_b * h;
+        .fold(*y, |acc, j| acc + k[j] * (h * B[j]));
     k[STAGES - 1] = rhs(t_new, &y_new);
     let e_dir = (0..STAGES)
         .filter(|&j| E[j] != 0.0)

@@ -499,16 +499,26 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
             // Error estimate h·Σ eᵢkᵢ in Hairer's RMS norm.
             let err_dir = combine(&E, &k);
             let mut sum = T::zero();
-            for i in 0..S::DIM {
-                let sk = self.scale(i, y.component(i).abs().max(y_new.component(i).abs()));
-                sum += (h * err_dir.component(i) / sk).powi(2);
+            let magnitude = |i: usize| y.component(i).abs().max(y_new.component(i).abs());
+            if let (Tolerance::Scalar(atol), Tolerance::Scalar(rtol)) = (&self.atol, &self.rtol) {
+                let (atol, rtol) = (lit::<T>(*atol), lit::<T>(*rtol));
+                for i in 0..S::DIM {
+                    let sk = atol + rtol * magnitude(i);
+                    sum += (h * err_dir.component(i) / sk).powi(2);
+                }
+            } else {
+                for i in 0..S::DIM {
+                    let sk = self.scale(i, magnitude(i));
+                    sum += (h * err_dir.component(i) / sk).powi(2);
+                }
             }
             let err = if S::DIM == 0 {
                 T::zero()
             } else {
                 (sum / lit::<T>(S::DIM as f64)).sqrt()
             };
-            let finite = err.is_finite() && y_new.is_finite() && k7.is_finite();
+            // A non-finite k7 makes err non-finite (its error weight e₇ ≠ 0).
+            let finite = err.is_finite() && y_new.is_finite();
 
             if finite && err <= T::one() {
                 // Accepted.

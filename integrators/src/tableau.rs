@@ -108,6 +108,16 @@ pub(crate) fn combine<T: Scalar, S: OdeState<T>>(weights: &[f64], k: &[S]) -> S 
         .fold(S::zero(), |acc, (w, kj)| acc.add_scaled(lit(*w), kj))
 }
 
+/// `y + Σ_j (h w_j) k_j` over the given weights, skipping zero weights.
+#[inline(always)]
+fn step_to<T: Scalar, S: OdeState<T>>(y: &S, h: T, weights: &[f64], k: &[S]) -> S {
+    weights
+        .iter()
+        .zip(k)
+        .filter(|(w, _)| **w != 0.0)
+        .fold(*y, |acc, (w, kj)| acc.add_scaled(h * lit::<T>(*w), kj))
+}
+
 /// Computes stages `k_2 … k_6` (five right-hand-side evaluations) from `k_1 = f(t, y)` and
 /// the fifth-order solution at `t_new = t + h`. Shared by [`crate::Dopri5`] and
 /// [`crate::Dp5Fixed`]; `t_new` is passed separately so that a step landing on an output
@@ -121,15 +131,14 @@ where
 {
     let mut k = [k1; STAGES - 1];
     for i in 1..STAGES - 1 {
-        let increment = combine(&A[i][..i], &k[..i]);
         let t_i = if C[i] == 1.0 {
             t_new
         } else {
             t + lit::<T>(C[i]) * h
         };
-        k[i] = rhs.eval(t_i, &y.add_scaled(h, &increment));
+        k[i] = rhs.eval(t_i, &step_to(y, h, &A[i][..i], &k[..i]));
     }
-    let y_new = y.add_scaled(h, &combine(&B[..STAGES - 1], &k));
+    let y_new = step_to(y, h, &B[..STAGES - 1], &k);
     Stages { k, y_new }
 }
 

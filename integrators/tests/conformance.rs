@@ -666,7 +666,14 @@ fn one_dp5_step_on_a_linear_problem_is_the_stability_function() {
         let mut stats = StepStats::default();
         dp5.step(&mut ws, &mut rhs, &mut t, &mut y, 10.0, &mut stats)
             .unwrap();
-        assert!((y[0] - r).abs() <= 1e-15, "z = {z}: {} vs R = {r}", y[0]);
+        // Rounding only: the step sums 21 products y + Σ (h aᵢⱼ) kⱼ over six stages, so a
+        // few ulps of |R| (a wrong coefficient would show at 1e-6 or worse).
+        let ulps = (y[0] - r).abs() / (f64::EPSILON * r.abs().max(1.0));
+        assert!(
+            ulps <= 16.0,
+            "z = {z}: {} vs R = {r} ({ulps:.1} ulps)",
+            y[0]
+        );
         assert_eq!(stats.rhs_evals, 6);
 
         // Dopri5 propagates the same fifth-order solution through the same stage code.
