@@ -74,10 +74,15 @@ where
 {
     let (w_m, w_u) = (paper_matched(), paper_unmatched());
     move |t, y| {
+        // As the simulator passes them: ẇ_u only for a controller that reads it.
         let exo = Exogenous {
             matched: w_m.value(t),
             unmatched: w_u.value(t),
-            unmatched_rate: w_u.derivative(t),
+            unmatched_rate: if controller.reads_unmatched_rate() {
+                w_u.derivative(t)
+            } else {
+                SVector::zeros()
+            },
         };
         let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
         let (u, _) = actuator.apply(&out.input);

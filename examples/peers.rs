@@ -576,6 +576,23 @@ fn exogenous(w_m: &[Square<f64>; 1], w_u: &[Sine<f64>; 1], t: f64) -> Exogenous<
     }
 }
 
+/// The disturbances as the simulator passes them: ẇ_u only for a controller that reads it.
+fn exogenous_for<C>(
+    controller: &C,
+    w_m: &[Square<f64>; 1],
+    w_u: &[Sine<f64>; 1],
+    t: f64,
+) -> Exogenous<f64, 1, 1>
+where
+    C: Controller<f64, 4, 1, 1>,
+{
+    let mut exo = exogenous(w_m, w_u, t);
+    if !controller.reads_unmatched_rate() {
+        exo.unmatched_rate = SVector::zeros();
+    }
+    exo
+}
+
 /// The right-hand side `Simulator::run_continuous` integrates, for any FJR controller.
 fn closed_loop<'a, C>(
     controller: &'a C,
@@ -587,7 +604,7 @@ where
 {
     let (w_m, w_u) = (paper_matched(), paper_unmatched());
     move |t, y| {
-        let exo = exogenous(&w_m, &w_u, t);
+        let exo = exogenous_for(controller, &w_m, &w_u, t);
         let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
         let (u, _) = actuator.apply(&out.input);
         Augmented {
