@@ -542,18 +542,7 @@ where
             with_rate: controller.reads_unmatched_rate(),
             time_at: Cell::new(None),
         };
-        let observe = |e: &Evaluation<T, C::State, N, M, P>| {
-            let (input, command) = actuator.apply(&e.out.input);
-            let o = Observation {
-                t: e.t,
-                state: e.y.plant,
-                out: e.out,
-                input,
-                command,
-                exo: e.exo,
-            };
-            o.check(bound, &names).map(|()| o)
-        };
+        let observe = |e: &Evaluation<T, C::State, N, M, P>| e.observed(actuator, bound, &names);
         let mut workspace = integrator.workspace::<Augmented<SVector<T, N>, C::State>>()?;
         let mut t = options.start;
         let mut y = Augmented {
@@ -853,6 +842,28 @@ struct Evaluation<T: Scalar, S, const N: usize, const M: usize, const P: usize> 
     exo: Exogenous<T, M, P>,
     out: ControlOutput<T, N, M>,
     rate: S,
+}
+
+impl<T: Scalar, S, const N: usize, const M: usize, const P: usize> Evaluation<T, S, N, M, P> {
+    /// The observation of the loop at this evaluation, checked.
+    #[inline(always)]
+    fn observed(
+        &self,
+        actuator: &Actuator<T>,
+        bound: Option<T>,
+        names: &dyn Fn(usize) -> String,
+    ) -> Result<Observation<T, N, M, P>> {
+        let (input, command) = actuator.apply(&self.out.input);
+        let o = Observation {
+            t: self.t,
+            state: self.y.plant,
+            out: self.out,
+            input,
+            command,
+            exo: self.exo,
+        };
+        o.check(bound, names).map(|()| o)
+    }
 }
 
 /// The closed loop at one instant, as the figures of merit read it; becomes a [`Sample`]
