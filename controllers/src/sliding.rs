@@ -237,6 +237,11 @@ mod tests {
             (2.9, Vector4::new(-0.4, 1.1, -0.9, -2.0), -0.2),
         ] {
             let (out, rate) = c.evaluate(t, &x, &Vector1::new(zeta), &exo);
+            // The contract of the time terms: evaluate_with(t, time_terms(t)) = evaluate(t).
+            let jet = c.time_terms(t);
+            assert_eq!(jet, c.reference.jet(t));
+            let with = c.evaluate_with(t, &jet, &x, &Vector1::new(zeta), &exo);
+            assert_eq!(with, (out, rate), "evaluate_with at t = {t}");
             let e = out.error;
             let u0: SVector<f64, 1> = c.nominal.control(&system, &e, t);
             let s = c.surface.value(&e, &Vector1::new(zeta));
