@@ -2,41 +2,13 @@
 //! allocations during [`Simulator::execute`] for every integrator with every controller,
 //! in both controller modes (set-up in [`Simulator::prepare`] is excluded).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+mod common;
 
+use common::counting::{allocations_during, assert_counter_works, Counting};
 use ismh::{Controller, ControllerMode, Integrator, Simulator};
 use ismh_cli::paper::{paper_matched, paper_unmatched, PaperSimulation};
 use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
-
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-static COUNTING: AtomicBool = AtomicBool::new(false);
-
-// SAFETY: defers to the system allocator; only counts calls while enabled.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -60,19 +32,12 @@ where
     .mode(mode)
     .actuator(paper_actuator(), "voltage");
     let mut buffers = sim.prepare().unwrap();
-    ALLOCATIONS.store(0, Ordering::SeqCst);
-    COUNTING.store(true, Ordering::SeqCst);
-    let outcome = sim.execute(&mut buffers);
-    COUNTING.store(false, Ordering::SeqCst);
+    let (allocations, outcome) = allocations_during(|| sim.execute(&mut buffers));
     outcome.unwrap();
     assert_eq!(buffers.trajectory.len(), 51, "the output grid was recorded");
-    (
-        ALLOCATIONS.load(Ordering::SeqCst),
-        buffers.stats.steps_accepted,
-    )
+    (allocations, buffers.stats.steps_accepted)
 }
 
-/// One test so that no other test thread allocates while counting.
 #[test]
 fn simulation_loop_allocates_nothing() {
     let sim = PaperSimulation::One;
@@ -81,11 +46,7 @@ fn simulation_loop_allocates_nothing() {
         ControllerMode::Sampled { period: 1e-4 },
     ];
     // The counter works: a Vec made while counting is seen.
-    ALLOCATIONS.store(0, Ordering::SeqCst);
-    COUNTING.store(true, Ordering::SeqCst);
-    let probe = std::hint::black_box(vec![1u8; 16]);
-    COUNTING.store(false, Ordering::SeqCst);
-    assert!(ALLOCATIONS.load(Ordering::SeqCst) >= 1 && probe.len() == 16);
+    assert_counter_works();
     let mut checked = 0;
     for mode in modes {
         macro_rules! each_integrator {

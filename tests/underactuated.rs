@@ -5,8 +5,7 @@
 //! inequality of the H∞ theorem along the closed loop. Also: the new plugins are
 //! registered, their scenarios check, and the simulation loop allocates nothing.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+mod common;
 
 use ismh::ConstantReference;
 use ismh::{
@@ -23,39 +22,7 @@ use nalgebra::{Vector2, Vector4};
 
 // ------------------------------------------------------------ allocation counting
 
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-/// Counts the allocations of the current thread while enabled (other test threads run
-/// concurrently and are not counted).
-struct Counting;
-
-// SAFETY: defers to the system allocator; only counts calls while enabled.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-fn count() {
-    if COUNTING.try_with(Cell::get).unwrap_or(false) {
-        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-    }
-}
+use common::counting::{allocations_during, assert_counter_works, Counting};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -72,13 +39,10 @@ where
     Wu: VectorSignal<f64, K>,
 {
     let mut buffers = sim.prepare().unwrap();
-    ALLOCATIONS.with(|n| n.set(0));
-    COUNTING.with(|c| c.set(true));
-    let outcome = sim.execute(&mut buffers);
-    COUNTING.with(|c| c.set(false));
+    let (allocations, outcome) = allocations_during(|| sim.execute(&mut buffers));
     outcome.unwrap();
     assert!(buffers.stats.steps_accepted > 10);
-    ALLOCATIONS.with(Cell::get)
+    allocations
 }
 
 // ------------------------------------------------------------ helpers
@@ -427,9 +391,5 @@ fn simulation_loop_allocates_nothing_for_the_new_plants() {
         assert_eq!(loop_allocations(&mut sim), 0, "varying FJR {mode:?}");
     }
     // The counter works on this thread.
-    COUNTING.with(|c| c.set(true));
-    ALLOCATIONS.with(|n| n.set(0));
-    let probe = std::hint::black_box(vec![1u8; 8]);
-    COUNTING.with(|c| c.set(false));
-    assert!(ALLOCATIONS.with(Cell::get) >= 1 && probe.len() == 8);
+    assert_counter_works();
 }
