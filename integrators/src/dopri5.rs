@@ -398,10 +398,11 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
         workspace.k1_valid = false;
     }
 
-    fn step<S, F>(
+    fn step_from<S, F>(
         &self,
         ws: &mut Dopri5Workspace<T, S>,
         rhs: &mut F,
+        first: Option<&S>,
         t: &mut T,
         y: &mut S,
         t_end: T,
@@ -436,8 +437,12 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
         let hmax: Option<T> = self.max_step.map(lit);
         let limit = |h: T| hmax.map_or(h, |m| h.min(m));
 
+        // With a valid first-same-as-last derivative `first` is the same value.
         if !ws.k1_valid {
-            ws.k1 = rhs.eval(t0, y);
+            ws.k1 = match first {
+                Some(f) => *f,
+                None => rhs.eval(t0, y),
+            };
             stats.rhs_evals += 1;
             if !ws.k1.is_finite() {
                 return Err(Error::NonFinite {

@@ -276,38 +276,11 @@ macro_rules! fixed_step_method {
                 workspace.segment = None;
             }
 
-            fn step<S, F>(
-                &self,
-                workspace: &mut FixedStepWorkspace<T>,
-                rhs: &mut F,
-                t: &mut T,
-                y: &mut S,
-                t_end: T,
-                stats: &mut StepStats,
-            ) -> Result<()>
-            where
-                S: OdeState<T>,
-                F: RightHandSide<T, S>,
-            {
-                fixed_step(
-                    workspace,
-                    self.step,
-                    $evals,
-                    $advance::<T, S, F>,
-                    rhs,
-                    None,
-                    t,
-                    y,
-                    t_end,
-                    stats,
-                )
-            }
-
             fn step_from<S, F>(
                 &self,
                 workspace: &mut FixedStepWorkspace<T>,
                 rhs: &mut F,
-                first: &S,
+                first: Option<&S>,
                 t: &mut T,
                 y: &mut S,
                 t_end: T,
@@ -323,7 +296,7 @@ macro_rules! fixed_step_method {
                     $evals,
                     $advance::<T, S, F>,
                     rhs,
-                    Some(first),
+                    first,
                     t,
                     y,
                     t_end,

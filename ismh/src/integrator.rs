@@ -59,8 +59,33 @@ pub trait Integrator<T: Scalar> {
     /// Takes one accepted step from `(t, y)` towards `t_end`, never beyond it, updating
     /// `t` and `y` in place. `t_end` must be greater than `t`.
     ///
+    /// `first`, when given, is `rhs(t, y)` already evaluated by the caller (a simulator
+    /// evaluates the closed loop at every step end anyway): methods whose first stage is
+    /// f(t, y) take it instead of evaluating it again, and count it among the step's
+    /// right-hand-side evaluations. It must be exactly `rhs(t, y)`.
+    ///
     /// # Errors
     /// Step-size underflow, the step limit, or a non-finite state.
+    #[allow(clippy::too_many_arguments)]
+    fn step_from<S, F>(
+        &self,
+        workspace: &mut Self::Workspace<S>,
+        rhs: &mut F,
+        first: Option<&S>,
+        t: &mut T,
+        y: &mut S,
+        t_end: T,
+        stats: &mut StepStats,
+    ) -> Result<()>
+    where
+        S: OdeState<T>,
+        F: RightHandSide<T, S>;
+
+    /// [`Integrator::step_from`] without a known first stage.
+    ///
+    /// # Errors
+    /// As [`Integrator::step_from`].
+    #[inline(always)]
     fn step<S, F>(
         &self,
         workspace: &mut Self::Workspace<S>,
@@ -72,33 +97,9 @@ pub trait Integrator<T: Scalar> {
     ) -> Result<()>
     where
         S: OdeState<T>,
-        F: RightHandSide<T, S>;
-
-    /// [`Integrator::step`] when the caller already knows `first = rhs(t, y)` (a simulator
-    /// evaluates the closed loop at every step end anyway): methods whose first stage is
-    /// f(t, y) take it instead of evaluating it again, and count it among the step's
-    /// right-hand-side evaluations. `first` must be exactly `rhs(t, y)`. The default
-    /// ignores it.
-    ///
-    /// # Errors
-    /// As [`Integrator::step`].
-    #[allow(clippy::too_many_arguments)]
-    fn step_from<S, F>(
-        &self,
-        workspace: &mut Self::Workspace<S>,
-        rhs: &mut F,
-        first: &S,
-        t: &mut T,
-        y: &mut S,
-        t_end: T,
-        stats: &mut StepStats,
-    ) -> Result<()>
-    where
-        S: OdeState<T>,
         F: RightHandSide<T, S>,
     {
-        let _ = first;
-        self.step(workspace, rhs, t, y, t_end, stats)
+        self.step_from(workspace, rhs, None, t, y, t_end, stats)
     }
 
     /// `true` when [`Integrator::interpolate`] gives values inside the last step.

@@ -287,11 +287,13 @@ pub struct RunBuffers<T: Scalar, const N: usize, const M: usize, const P: usize>
 ///     fn order(&self) -> u32 { 1 }
 ///     fn workspace<S: OdeState<f64>>(&self) -> Result<()> { Ok(()) }
 ///     fn restart<S: OdeState<f64>>(&self, _: &mut ()) {}
-///     fn step<S: OdeState<f64>, F: RightHandSide<f64, S>>(&self, _: &mut (), f: &mut F, t: &mut f64,
-///         y: &mut S, t_end: f64, stats: &mut StepStats) -> Result<()> {
+///     fn step_from<S: OdeState<f64>, F: RightHandSide<f64, S>>(&self, _: &mut (), f: &mut F,
+///         first: Option<&S>, t: &mut f64, y: &mut S, t_end: f64, stats: &mut StepStats)
+///         -> Result<()> {
 ///         let last = t_end - *t <= self.0 * (1.0 + 1e-9); // land exactly on t_end
 ///         let h = if last { t_end - *t } else { self.0 };
-///         *y = y.add_scaled(h, &f.eval(*t, y));
+///         let slope = first.copied().unwrap_or_else(|| f.eval(*t, y));
+///         *y = y.add_scaled(h, &slope);
 ///         *t = if last { t_end } else { *t + h };
 ///         stats.rhs_evals += 1; stats.steps_accepted += 1; Ok(())
 ///     }
@@ -566,7 +568,7 @@ where
                 .step_from(
                     &mut workspace,
                     &mut closed_loop,
-                    &derivative,
+                    Some(&derivative),
                     &mut t,
                     &mut y,
                     target,
