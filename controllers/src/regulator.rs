@@ -168,9 +168,10 @@ where
     }
 
     #[inline]
-    fn evaluate(
+    fn evaluate_with(
         &self,
         t: T,
+        _: &(),
         x: &SVector<T, N>,
         integral: &Self::State,
         _exo: &Exogenous<T, M, P>,

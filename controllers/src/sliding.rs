@@ -95,53 +95,6 @@ impl<T: Scalar, R, H: HInfController<T, 4, 1>> FjrSlidingController<T, R, H> {
     }
 }
 
-impl<T, R, H> FjrSlidingController<T, R, H>
-where
-    T: Scalar,
-    R: Reference<T>,
-    H: HInfController<T, 4, 1>,
-{
-    /// The control at (t, X) with surface integral ζ.
-    #[inline(always)]
-    fn control(
-        &self,
-        t: T,
-        jet: &[T; 5],
-        plant: &SVector<T, 4>,
-        integral: &SVector<T, 1>,
-        exo: &Exogenous<T, 1, 1>,
-    ) -> (ControlOutput<T, 4, 1>, SVector<T, 1>) {
-        let e = self
-            .backstepping
-            .errors(plant, jet, exo.unmatched[0], exo.unmatched_rate[0]);
-        let c = &self.compiled;
-        let u0: SVector<T, 1> = if self.nominal_from.is_none_or(|t_on| t >= t_on) {
-            match &c.gain {
-                Some(k) => k * e.x,
-                None => self.nominal.control(&c.linear, &e.x, t),
-            }
-        } else {
-            SVector::zeros()
-        };
-        let s = self.surface.value(&e.x, integral);
-        let xi = c.db.transpose() * s;
-        let u1 = self.switching.apply(&xi, &s);
-        let tau = self.backstepping.nominal_torque(plant, &e) + u0[0] + u1[0];
-        let rate = c.da * e.x + c.db * u0;
-        (
-            ControlOutput {
-                input: Vector1::new(tau),
-                nominal: u0,
-                switching: u1,
-                sliding: s,
-                error: e.x,
-                reference: jet[0],
-            },
-            rate,
-        )
-    }
-}
-
 impl<T, R, H> Controller<T, 4, 1, 1> for FjrSlidingController<T, R, H>
 where
     T: Scalar,
@@ -163,7 +116,7 @@ where
 
     fn start(&mut self, t0: T, x0: &SVector<T, 4>, exo: &Exogenous<T, 1, 1>) -> Self::State {
         self.compiled = Compiled::new(&self.backstepping, &self.surface, &self.nominal);
-        let jet = self.reference.jet(t0);
+        let jet = self.time_terms(t0);
         let e = self
             .backstepping
             .errors(x0, &jet, exo.unmatched[0], exo.unmatched_rate[0]);
@@ -171,17 +124,7 @@ where
         SVector::zeros()
     }
 
-    #[inline(always)]
-    fn evaluate(
-        &self,
-        t: T,
-        x: &SVector<T, 4>,
-        state: &Self::State,
-        exo: &Exogenous<T, 1, 1>,
-    ) -> (ControlOutput<T, 4, 1>, Self::State) {
-        self.control(t, &self.reference.jet(t), x, state, exo)
-    }
-
+    /// The control at (t, X) with surface integral ζ = `state`.
     #[inline(always)]
     fn evaluate_with(
         &self,
@@ -191,7 +134,34 @@ where
         state: &Self::State,
         exo: &Exogenous<T, 1, 1>,
     ) -> (ControlOutput<T, 4, 1>, Self::State) {
-        self.control(t, jet, x, state, exo)
+        let e = self
+            .backstepping
+            .errors(x, jet, exo.unmatched[0], exo.unmatched_rate[0]);
+        let c = &self.compiled;
+        let u0: SVector<T, 1> = if self.nominal_from.is_none_or(|t_on| t >= t_on) {
+            match &c.gain {
+                Some(k) => k * e.x,
+                None => self.nominal.control(&c.linear, &e.x, t),
+            }
+        } else {
+            SVector::zeros()
+        };
+        let s = self.surface.value(&e.x, state);
+        let xi = c.db.transpose() * s;
+        let u1 = self.switching.apply(&xi, &s);
+        let tau = self.backstepping.nominal_torque(x, &e) + u0[0] + u1[0];
+        let rate = c.da * e.x + c.db * u0;
+        (
+            ControlOutput {
+                input: Vector1::new(tau),
+                nominal: u0,
+                switching: u1,
+                sliding: s,
+                error: e.x,
+                reference: jet[0],
+            },
+            rate,
+        )
     }
 
     fn reads_unmatched_rate(&self) -> bool {

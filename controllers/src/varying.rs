@@ -223,23 +223,12 @@ where
     }
 
     fn start(&mut self, t0: T, x0: &SVector<T, 4>, exo: &Exogenous<T, 1, 1>) -> Self::State {
-        let jet = self.reference.jet(t0);
+        let jet = self.time_terms(t0);
         let e = self
             .backstepping
             .errors(x0, &jet, t0, exo.unmatched[0], exo.unmatched_rate[0]);
         self.surface.start(&e.x);
         SVector::zeros()
-    }
-
-    #[inline]
-    fn evaluate(
-        &self,
-        t: T,
-        plant: &SVector<T, 4>,
-        integral: &Self::State,
-        exo: &Exogenous<T, 1, 1>,
-    ) -> (ControlOutput<T, 4, 1>, Self::State) {
-        self.evaluate_with(t, &self.reference.jet(t), plant, integral, exo)
     }
 
     #[inline]

@@ -65,20 +65,8 @@ pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> 
     /// The time terms at t (for `TimeTerms = ()`: `fn time_terms(&self, _: T) {}`).
     fn time_terms(&self, t: T) -> Self::TimeTerms;
 
-    /// The control at (t, x) and the rate of the internal state.
-    fn evaluate(
-        &self,
-        t: T,
-        x: &SVector<T, N>,
-        state: &Self::State,
-        exogenous: &Exogenous<T, M, P>,
-    ) -> (ControlOutput<T, N, M>, Self::State);
-
-    /// [`Controller::evaluate`] with the time terms already computed:
-    /// `evaluate_with(t, &self.time_terms(t), …)` must equal `evaluate(t, …)`. The default
-    /// ignores `terms` and calls `evaluate`; a controller with time terms implements this
-    /// and defines `evaluate` through it.
-    #[inline]
+    /// The control at (t, x) and the rate of the internal state, with the time terms
+    /// `terms = self.time_terms(t)` already computed.
     fn evaluate_with(
         &self,
         t: T,
@@ -86,9 +74,18 @@ pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> 
         x: &SVector<T, N>,
         state: &Self::State,
         exogenous: &Exogenous<T, M, P>,
+    ) -> (ControlOutput<T, N, M>, Self::State);
+
+    /// The control at (t, x) and the rate of the internal state.
+    #[inline(always)]
+    fn evaluate(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        state: &Self::State,
+        exogenous: &Exogenous<T, M, P>,
     ) -> (ControlOutput<T, N, M>, Self::State) {
-        let _ = terms;
-        self.evaluate(t, x, state, exogenous)
+        self.evaluate_with(t, &self.time_terms(t), x, state, exogenous)
     }
 
     /// Whether [`Controller::evaluate`] reads `exogenous.unmatched_rate` (ẇ_u), as an

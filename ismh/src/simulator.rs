@@ -273,8 +273,8 @@ pub struct RunBuffers<T: Scalar, const N: usize, const M: usize, const P: usize>
 ///     fn time_terms(&self, _: f64) {}
 ///     fn name(&self) -> &str { "pd" }
 ///     fn start(&mut self, _: f64, _: &SVector<f64, 2>, _: &Exogenous<f64, 1, 1>) -> Self::State { SVector::zeros() }
-///     fn evaluate(&self, _: f64, x: &SVector<f64, 2>, _: &Self::State, _: &Exogenous<f64, 1, 1>)
-///         -> (ControlOutput<f64, 2, 1>, Self::State) {
+///     fn evaluate_with(&self, _: f64, _: &(), x: &SVector<f64, 2>, _: &Self::State,
+///         _: &Exogenous<f64, 1, 1>) -> (ControlOutput<f64, 2, 1>, Self::State) {
 ///         let u = Vector1::new(-4.0 * x[0] - 4.0 * x[1]);
 ///         (ControlOutput { input: u, nominal: u, switching: Vector1::zeros(), sliding: Vector1::zeros(),
 ///                          error: -x, reference: 0.0 }, SVector::zeros())
