@@ -615,20 +615,26 @@ where
         let mut x = self.initial_state;
         let mut t = t0;
         let mut k: u64 = 0;
-        while t < end {
-            // Controller sample at t_k: compute and hold.
+        // The controller sampled at (t, x) with its state: the checked observation and the
+        // state's rate.
+        let sample_at = |t: T, x: &SVector<T, N>, state: &C::State| {
             let exo = exogenous(matched, unmatched, t, with_rate);
-            let (held, rate) = controller.evaluate(t, &x, &state, &exo);
-            let (input, command) = actuator.apply(&held.input);
-            let now = Observation {
+            let (out, rate) = controller.evaluate(t, x, state, &exo);
+            let (input, command) = actuator.apply(&out.input);
+            let o = Observation {
                 t,
-                state: x,
-                out: held,
+                state: *x,
+                out,
                 input,
                 command,
                 exo,
             };
-            now.check(bound, &names)?;
+            o.check(bound, &names).map(|()| (o, rate))
+        };
+        while t < end {
+            // Controller sample at t_k: compute and hold.
+            let (now, rate) = sample_at(t, &x, &state)?;
+            let (held, input, command) = (now.out, now.input, now.command);
             // At k > 0 this repeats the instant t with the new command: the jump counts
             // in the command variation, nothing in the integrals.
             rec.step(&now);
@@ -686,18 +692,7 @@ where
             t = next_sample;
         }
         // The final instant: the state reached at the end with the state of the last sample.
-        let exo = exogenous(matched, unmatched, t, with_rate);
-        let (out, _) = controller.evaluate(t, &x, &state, &exo);
-        let (input, command) = actuator.apply(&out.input);
-        let last = Observation {
-            t,
-            state: x,
-            out,
-            input,
-            command,
-            exo,
-        };
-        last.check(bound, &names)?;
+        let (last, _) = sample_at(t, &x, &state)?;
         rec.output_due(&last);
         Ok(())
     }
