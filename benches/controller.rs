@@ -13,8 +13,8 @@ use std::hint::black_box;
 
 use criterion::{criterion_main, BenchmarkGroup, BenchmarkId, Criterion};
 use ismh::{Actuator, AffineSystem, Augmented, Controller, Exogenous, VectorSignal};
-use ismh_cli::paper::{paper_matched, paper_unmatched};
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
+use ismh_suite::paper::study::{paper_matched, paper_unmatched};
 use nalgebra::{SVector, Vector1, Vector4};
 
 /// A representative instant: mid-run time, non-trivial state and integral.

@@ -6,7 +6,7 @@
 //! * `paper_sim1/rk4_floor/ismh` — the hand-written floor (`benches/floor/mod.rs`) on the
 //!   uniform grid t = i·h, the bound; `paper_sim1/rk4_floor_framework_grid/ismh` — the
 //!   floor on the framework's time grid (lands exactly on each output time);
-//! * `paper_sim1/rk4_simulate_fjr/{ismh,cao_xu}` — `ismh_cli::paper::simulate_fjr` with
+//! * `paper_sim1/rk4_simulate_fjr/{ismh,cao_xu}` — `ismh_suite::paper::study::simulate_fjr` with
 //!   the paper's boxed reference, as the paper examples run;
 //! * `paper_sim1/rk4_file/{ismh,cao_xu}` — the file-driven path,
 //!   `Scenario::load("scenarios/paper_sim1_<controller>.toml")?.run(None)`: parse, check,
@@ -21,11 +21,11 @@ use std::hint::black_box;
 
 use criterion::{criterion_main, BenchmarkId, Criterion};
 use ismh::ControllerMode;
-use ismh_cli::paper::{
+use ismh_integrators::{Dopri5, Rk4};
+use ismh_suite::paper::study::{
     paper_matched, paper_unmatched, simulate_fjr, IntegratorChoice, PaperSimulation, RunSettings,
 };
-use ismh_cli::scenario::Scenario;
-use ismh_integrators::{Dopri5, Rk4};
+use ismh_suite::scenario::scenario::Scenario;
 
 const STEP: f64 = 1e-5;
 
@@ -39,7 +39,7 @@ fn dopri5() -> Dopri5 {
         .expect("valid tolerances")
 }
 
-fn file_run(name: &str, horizon: f64) -> ismh_cli::dynrun::DynRun {
+fn file_run(name: &str, horizon: f64) -> ismh_suite::scenario::dynrun::DynRun {
     let mut scenario = Scenario::load(&common::scenario_path(name)).expect("scenario loads");
     scenario.simulation.end = horizon;
     let run = scenario.run(None).expect("scenario runs");

@@ -2,5 +2,5 @@
 //!
 //! `cargo run --release --example paper_fig7 -- --help` lists the options.
 fn main() -> std::process::ExitCode {
-    ismh_cli::examples::example_main(ismh_cli::examples::PaperExample::Figure7)
+    ismh_suite::paper::examples::example_main(ismh_suite::paper::examples::PaperExample::Figure7)
 }

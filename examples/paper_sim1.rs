@@ -2,5 +2,5 @@
 //!
 //! `cargo run --release --example paper_sim1 -- --help` lists the options.
 fn main() -> std::process::ExitCode {
-    ismh_cli::examples::example_main(ismh_cli::examples::PaperExample::Sim1)
+    ismh_suite::paper::examples::example_main(ismh_suite::paper::examples::PaperExample::Sim1)
 }

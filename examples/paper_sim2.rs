@@ -2,5 +2,5 @@
 //!
 //! `cargo run --release --example paper_sim2 -- --help` lists the options.
 fn main() -> std::process::ExitCode {
-    ismh_cli::examples::example_main(ismh_cli::examples::PaperExample::Sim2)
+    ismh_suite::paper::examples::example_main(ismh_suite::paper::examples::PaperExample::Sim2)
 }

@@ -42,13 +42,13 @@ use ismh::{
     integrate, Actuator, AffineSystem, Augmented, Controller, ControllerMode, Exogenous,
     Integrator, Simulator, Sine, SineReference, Square, StepStats, SwitchingFunction, VectorSignal,
 };
-use ismh_cli::paper::{
-    paper_matched, paper_unmatched, simulate_fjr, IntegratorChoice, PaperSimulation, RunSettings,
-};
-use ismh_cli::scenario::Scenario;
 use ismh_controllers::{IsmhFjr, IsmhFjrParams};
 use ismh_integrators::{Dopri5, Rk4};
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
+use ismh_suite::paper::study::{
+    paper_matched, paper_unmatched, simulate_fjr, IntegratorChoice, PaperSimulation, RunSettings,
+};
+use ismh_suite::scenario::scenario::Scenario;
 use nalgebra::{SVector, Vector1, Vector4};
 use ode_solvers::{OutputType, System};
 use problems::Problem;
@@ -748,13 +748,13 @@ fn scenario_file(name: &str) -> PathBuf {
         .join(format!("{name}.toml"))
 }
 
-fn file_run(horizon: f64) -> Result<ismh_cli::dynrun::DynRun, Error> {
+fn file_run(horizon: f64) -> Result<ismh_suite::scenario::dynrun::DynRun, Error> {
     let mut scenario = Scenario::load(&scenario_file("paper_sim1_ismh"))?;
     scenario.simulation.end = horizon;
     Ok(scenario.run(None)?)
 }
 
-fn paper_fn_run(horizon: f64) -> Result<ismh_cli::paper::FjrRun, Error> {
+fn paper_fn_run(horizon: f64) -> Result<ismh_suite::paper::study::FjrRun, Error> {
     let sim = PaperSimulation::One;
     let settings = RunSettings {
         horizon,

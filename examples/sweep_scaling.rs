@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use ismh_cli::sweep::{parse_sample, run_sweep, SweepOptions, SweepPlan};
+use ismh_suite::sweep::{parse_sample, run_sweep, SweepOptions, SweepPlan};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let runs: u64 = std::env::args().nth(1).map_or(Ok(200), |a| a.parse())?;

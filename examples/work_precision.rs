@@ -26,11 +26,11 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use ismh::{integrate, ControllerMode, Integrator, Simulator, SineReference, StepStats};
-use ismh_cli::paper::{paper_matched, paper_unmatched};
-use ismh_cli::plot::{write_figure, Figure, Panel, Trace};
 use ismh_controllers::IsmhFjrParams;
 use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
+use ismh_suite::output::plot::{write_figure, Figure, Panel, Trace};
+use ismh_suite::paper::study::{paper_matched, paper_unmatched};
 use nalgebra::Vector2;
 
 type Error = Box<dyn std::error::Error>;

@@ -1,34 +1,29 @@
-//! # ismh-cli — experiments, files and the `ismh` command line
+//! # ismh-suite — the whole framework behind one name
 //!
-//! The facade of the workspace: re-exports the core ([`ismh`]), the plants, controllers
-//! and integrators, and provides the paper's simulation study ([`paper`]), file output
-//! ([`output`]) and the shared command line of the paper examples ([`examples`]).
-#![cfg_attr(
-    not(test),
-    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
-)]
+//! Re-exports every crate of the workspace, so examples, benches and tests (and users who
+//! want everything) depend on one package:
+//!
+//! | name | crate | what |
+//! |---|---|---|
+//! | [`ismh`] | `ismh` | the core: system class, sliding surfaces, H∞, simulator |
+//! | [`integrators`] | `ismh-integrators` | Euler, RK4, DP5, Dormand–Prince 5(4) |
+//! | [`plants`] | `ismh-plants` | the flexible-joint robot, cart–pole, flexible arm |
+//! | [`controllers`] | `ismh-controllers` | iSMH, Cao–Xu, ISM + Riccati H∞ regulators |
+//! | [`scenario`] | `ismh-scenario` | scenario files, plugin registry, dynamic runs |
+//! | [`output`] | `ismh-output` | result files, figures, progress |
+//! | [`sweep`] | `ismh-sweep` | parameter sweeps, shards, merge |
+//! | [`paper`] | `ismh-paper` | the paper study: FJR plugins, reproduce, certificate |
+//! | [`cli`] | `ismh-cli` | the `ismh` command line |
 
-pub mod builtin;
-pub mod builtin_underactuated;
-pub mod certify;
-pub mod cli;
-pub mod dynrun;
-pub mod error;
-pub mod examples;
-pub mod figures;
-pub mod output;
-pub mod paper;
-pub mod plot;
-pub mod registry;
-pub mod report;
-pub mod scenario;
-pub mod sweep;
-
-pub use error::{CliError, Result};
 pub use ismh;
+pub use ismh_cli as cli;
 pub use ismh_controllers as controllers;
 pub use ismh_integrators as integrators;
+pub use ismh_output as output;
+pub use ismh_paper as paper;
 pub use ismh_plants as plants;
+pub use ismh_scenario as scenario;
+pub use ismh_sweep as sweep;
 
 /// The README's code blocks, compiled and run as doc tests.
 #[cfg(doctest)]

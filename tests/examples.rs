@@ -3,7 +3,7 @@
 //! `cargo run --release --example paper_sim1`).
 
 use clap::Parser;
-use ismh_cli::examples::{run_example, ExampleArgs, PaperExample};
+use ismh_suite::paper::examples::{run_example, ExampleArgs, PaperExample};
 
 const HEADER: &str = "t,q,q_dot,theta,theta_dot,q_d,x1,x2,x3,x4,s,u0,u1,tau,voltage,w_m,w_u";
 const KEYS: [&str; 16] = [

@@ -12,10 +12,10 @@
 mod floor;
 
 use ismh::{Run, Simulator, SineReference};
-use ismh_cli::paper::{paper_matched, paper_unmatched};
 use ismh_controllers::IsmhFjrParams;
 use ismh_integrators::Rk4;
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
+use ismh_suite::paper::study::{paper_matched, paper_unmatched};
 
 const HORIZON: f64 = 1.0;
 const STEP: f64 = 1e-5;

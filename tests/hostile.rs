@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use ismh_cli::scenario::{Format, Scenario};
+use ismh_suite::scenario::scenario::{Format, Scenario};
 use proptest::prelude::*;
 
 fn base() -> String {

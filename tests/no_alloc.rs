@@ -6,9 +6,9 @@ mod common;
 
 use common::counting::{allocations_during, assert_counter_works, Counting};
 use ismh::{Controller, ControllerMode, Integrator, Simulator};
-use ismh_cli::paper::{paper_matched, paper_unmatched, PaperSimulation};
 use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
+use ismh_suite::paper::study::{paper_matched, paper_unmatched, PaperSimulation};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;

@@ -2,7 +2,7 @@
 //! through its typetag trait object unchanged.
 
 use ismh::SwitchingFunction;
-use ismh_cli::registry::{
+use ismh_suite::scenario::registry::{
     plugins, ControllerPlugin, IntegratorPlugin, PlantPlugin, PluginKind, ReferencePlugin,
     SignalPlugin,
 };

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use ismh_cli::scenario::Scenario;
+use ismh_suite::scenario::scenario::Scenario;
 
 fn scenario_files() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
@@ -32,7 +32,12 @@ fn shortened(path: &Path, end: f64) -> Scenario {
         _ => {
             let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
             v["simulation"]["end"] = end.into();
-            Scenario::parse(&v.to_string(), ismh_cli::scenario::Format::Json, path).unwrap()
+            Scenario::parse(
+                &v.to_string(),
+                ismh_suite::scenario::scenario::Format::Json,
+                path,
+            )
+            .unwrap()
         }
     }
 }
@@ -100,8 +105,12 @@ fn a_scenario_survives_writing_and_reading_back() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let s = Scenario::load(&dir.join("sim1_cao_xu_sampled_10khz.toml")).unwrap();
     let text = s.to_toml().unwrap();
-    let again =
-        Scenario::parse(&text, ismh_cli::scenario::Format::Toml, Path::new("x.toml")).unwrap();
+    let again = Scenario::parse(
+        &text,
+        ismh_suite::scenario::scenario::Format::Toml,
+        Path::new("x.toml"),
+    )
+    .unwrap();
     assert_eq!(
         serde_json::to_value(&s).unwrap(),
         serde_json::to_value(&again).unwrap()
@@ -111,7 +120,7 @@ fn a_scenario_survives_writing_and_reading_back() {
 #[test]
 fn embedded_scenarios_are_the_shipped_files() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
-    for (file, text) in ismh_cli::report::SCENARIOS {
+    for (file, text) in ismh_suite::paper::report::SCENARIOS {
         assert_eq!(
             std::fs::read_to_string(dir.join(file)).unwrap(),
             text,

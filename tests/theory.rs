@@ -6,10 +6,10 @@ use ismh::{
     hji_residual, ControllerMode, HInfController, IntegralSlidingSurface, NonlinearHInf,
     QuadraticStorage, StorageFunction, SwitchingFunction, WeightedStateOutput,
 };
-use ismh_cli::paper::{
+use ismh_controllers::{CaoXuFjrParams, DerivativeModel, IsmhFjrParams};
+use ismh_suite::paper::study::{
     paper_matched, paper_unmatched, simulate_fjr, IntegratorChoice, PaperSimulation, RunSettings,
 };
-use ismh_controllers::{CaoXuFjrParams, DerivativeModel, IsmhFjrParams};
 use nalgebra::{Matrix4, RowVector4, SVector, Vector4};
 
 fn settings(horizon: f64, step: f64, output: f64) -> RunSettings {

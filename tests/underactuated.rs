@@ -12,12 +12,12 @@ use ismh::{
     AffineSystem, Controller, ControllerMode, Integrator, Run, Simulator, Sine, SineReference,
     Square, StorageFunction, VectorSignal, Zero,
 };
-use ismh_cli::registry::{plugins, PluginKind};
-use ismh_cli::scenario::Scenario;
 use ismh_controllers::backstepping::DerivativeModel;
 use ismh_controllers::{IsmhArmParams, IsmhCartPoleParams, IsmhFjrVaryingParams};
 use ismh_integrators::{Dopri5, Rk4};
 use ismh_plants::{FlexibleArm2, FlexibleJointVaryingStiffness};
+use ismh_suite::scenario::registry::{plugins, PluginKind};
+use ismh_suite::scenario::scenario::Scenario;
 use nalgebra::{Vector2, Vector4};
 
 // ------------------------------------------------------------ allocation counting

@@ -8,9 +8,9 @@ use std::time::{Duration, Instant};
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{Criterion, SamplingMode};
 use ismh::{ControllerMode, Integrator, Simulator, Sine, SineReference, Square};
-use ismh_cli::paper::{paper_matched, paper_unmatched};
 use ismh_controllers::{CaoXuFjr, CaoXuFjrParams, IsmhFjr, IsmhFjrParams};
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
+use ismh_suite::paper::study::{paper_matched, paper_unmatched};
 
 /// `true` when `ISMH_BENCH_QUICK` is set (to anything but `0`): short horizons and short
 /// measurements, for a smoke run of every bench in well under a minute.

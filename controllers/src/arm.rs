@@ -17,7 +17,7 @@
 //! The parts allow set points; tracking a link trajectory would need the n-link
 //! backstepping of spec §4 (θ_d and its derivatives through M(q)⁻¹), which is not here.
 
-use ismh::linearize::Linearization;
+use ismh::model::linearize::Linearization;
 use ismh::{
     Condition, Error, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Result,
     SwitchingFunction, SwitchingLaw,

@@ -1,6 +1,6 @@
 //! ISM + H∞ regulation of the cart–pole about the upright, from the core's parts: the
 //! plant's physical channels split by [`ismh::SplitChannels`], the analytic
-//! linearisation ([`ismh::Linearizable`]), a Riccati storage ([`ismh::riccati`]), an
+//! linearisation ([`ismh::Linearizable`]), a Riccati storage ([`ismh::hinf::riccati`]), an
 //! [`IntegralSlidingSurface`] with [`SwitchingLaw`], and the generic
 //! [`IsmHinfRegulator`].
 //!
@@ -17,7 +17,7 @@
 //!   [`IsmhCartPoleParams::gain_requirement`] evaluates it at a state,
 //!   [`IsmhCartPoleParams::conditions`] at the upright and over a tilt range.
 
-use ismh::linearize::Linearization;
+use ismh::model::linearize::Linearization;
 use ismh::{
     Condition, Error, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Result,
     SwitchingFunction, SwitchingLaw,
@@ -59,7 +59,7 @@ pub struct IsmhCartPoleParams {
     pub penalty: f64,
     /// δ: the design uses F + δI (the strict margin of the certificate).
     pub margin: f64,
-    /// The attenuation level γ (above γ*, see `ismh::riccati`).
+    /// The attenuation level γ (above γ*, see `ismh::hinf::riccati`).
     pub gamma: f64,
     /// Switching gain Γ.
     pub switching_gain: f64,

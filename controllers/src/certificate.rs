@@ -55,8 +55,8 @@
 
 use core::fmt;
 
-use ismh::linear::{HinfNorm, StateSpace};
-use ismh::verify::{quadratic_hji_matrix, symmetric_eigenvalues};
+use ismh::hinf::norm::{HinfNorm, StateSpace};
+use ismh::hinf::verify::{quadratic_hji_matrix, symmetric_eigenvalues};
 use ismh::{AffineSystem, Error, Result};
 use nalgebra::{DMatrix, Matrix4, SVector};
 use serde::{Deserialize, Serialize};
@@ -801,7 +801,7 @@ pub fn closed_loop_system(
     StateSpace::new(a, bw, cz, DMatrix::zeros(5, 1))
 }
 
-/// ‖T_{w_u→z}‖∞ of [`closed_loop_system`] by [`ismh::linear::hinf_norm`] (relative
+/// ‖T_{w_u→z}‖∞ of [`closed_loop_system`] by [`ismh::hinf::norm::hinf_norm`] (relative
 /// accuracy 10⁻¹²).
 ///
 /// # Errors

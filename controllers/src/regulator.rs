@@ -1,7 +1,7 @@
 //! A set-point regulator for any plant of spec §1, assembled from the core's generic
 //! parts only: a static pre-feedback, an [`IntegralSlidingSurface`] with a
 //! [`SwitchingLaw`], and a nonlinear H∞ feedback u0 = −½Bᵀ∇V from a storage function
-//! designed on the linearisation by [`ismh::riccati`].
+//! designed on the linearisation by [`ismh::hinf::riccati`].
 //!
 //! ```text
 //! e = x − x*                                      error about the set point x*
@@ -16,10 +16,10 @@
 //! H∞ feedback, the HJI residual and the verifier all act on it unchanged. Nothing here is
 //! specific to a plant; the cart–pole, the flexible-joint arm and any user plant use it.
 
-use ismh::linearize::Linearization;
-use ismh::region::{largest_certified_region, CertifiedRegion, RegionSearch};
-use ismh::riccati::{HinfRiccatiProblem, HinfRiccatiSolution, QuadraticPerformance};
-use ismh::verify::{Region, VerifyOptions};
+use ismh::hinf::region::{largest_certified_region, CertifiedRegion, RegionSearch};
+use ismh::hinf::riccati::{HinfRiccatiProblem, HinfRiccatiSolution, QuadraticPerformance};
+use ismh::hinf::verify::{Region, VerifyOptions};
+use ismh::model::linearize::Linearization;
 use ismh::{
     AffineSystem, ControlOutput, Controller, Error, Exogenous, GainBounds, HInfController,
     IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Result, Scalar, SlidingSurface,

@@ -1,7 +1,7 @@
 //! The iSMH tracking controller for the flexible-joint robot with periodic stiffness
 //! k(t) = k0(1 + a sin ω_k t): the backstepping of spec §4 with the model's k(t), an
 //! integral sliding surface, and a nonlinear H∞ feedback from a **time-varying** storage
-//! V(x,t) = ½xᵀP(t)x designed by [`ismh::periodic`] — the ∂V/∂t term of the HJI
+//! V(x,t) = ½xᵀP(t)x designed by [`ismh::hinf::periodic`] — the ∂V/∂t term of the HJI
 //! residual \[19\] at work.
 //!
 //! ## Backstepping with k(t)
@@ -32,11 +32,11 @@
 //! V = xᵀX(t)x with X(t) = X0 + sin(ω_k t) S + cos(ω_k t) C, the first-order periodic
 //! solution of the Riccati differential equation for ‖h1‖² = ρ²‖x‖², F = εI (designed
 //! with F + δI), u0 = −½Bᵀ P(t) x. With D = (0 0 0 1), DB⊥ = 0 and g1 = B⊥. The
-//! certificate is checked over one period of k(t) by [`ismh::verify::verify_hji`]; the
+//! certificate is checked over one period of k(t) by [`ismh::hinf::verify::verify_hji`]; the
 //! error system is linear, so a quadratic certificate on a ball holds everywhere.
 
-use ismh::periodic::{HarmonicQuadraticStorage, PeriodicHinfProblem, PeriodicHinfSolution};
-use ismh::riccati::HinfRiccatiProblem;
+use ismh::hinf::periodic::{HarmonicQuadraticStorage, PeriodicHinfProblem, PeriodicHinfSolution};
+use ismh::hinf::riccati::HinfRiccatiProblem;
 use ismh::{
     AffineSystem, Condition, ControlOutput, Controller, Exogenous, HInfController as _,
     IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Reference, Result, Scalar,

@@ -3,8 +3,8 @@
 //! the HJI matrix of the actual error system, sampling + local search vs eigenvalues,
 //! closed-form gain vs Hamiltonian iteration vs frequency sweep.
 
-use ismh::linear::{frequency_sweep, hinf_norm};
-use ismh::verify::{
+use ismh::hinf::norm::{frequency_sweep, hinf_norm};
+use ismh::hinf::verify::{
     max_symmetric_eigenvalue, quadratic_hji_matrix, verify_hji, Region, VerifyOptions,
 };
 use ismh::{
@@ -206,7 +206,7 @@ fn fjr_verification(
     p: &IsmhFjrParams<f64>,
     gamma: f64,
     samples: usize,
-) -> ismh::verify::HjiReport<f64, 4> {
+) -> ismh::hinf::verify::HjiReport<f64, 4> {
     let point = at(p, gamma, 0.6, 0.03);
     let sys = point.error_system();
     let surface = IntegralSlidingSurface::new(RowVector4::new(0.0, 0.0, 0.0, 1.0));

@@ -5,8 +5,8 @@
 //! system only thanks to ∂V/∂t, and the backstepping with k(t) yields the claimed error
 //! system. The certified regions are printed (run with `--nocapture`).
 
-use ismh::region::{largest_certified_region, RegionSearch};
-use ismh::verify::{
+use ismh::hinf::region::{largest_certified_region, RegionSearch};
+use ismh::hinf::verify::{
     max_symmetric_eigenvalue, quadratic_hji_matrix, symmetric_eigenvalues, verify_hji, Region,
     VerifyOptions,
 };
@@ -150,7 +150,7 @@ fn cart_pole_certified_region_is_bracketed_consistently() {
         },
         &d.certificate.hinf,
         &d.certificate.performance,
-        &ismh::region::scaled_region(&base, 1e-6),
+        &ismh::hinf::region::scaled_region(&base, 1e-6),
         (0.0, 0.0),
         &options(),
     )

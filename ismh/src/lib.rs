@@ -53,53 +53,39 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
-pub mod actuator;
-pub mod channels;
 pub mod condition;
-pub mod controller;
 pub mod error;
 pub mod hinf;
-pub mod integrator;
-pub mod linear;
-pub mod linearize;
-pub mod metrics;
-pub mod periodic;
-pub mod region;
-pub mod riccati;
+pub mod model;
 pub mod scalar;
-pub mod signal;
-pub mod simulator;
-pub mod state;
-pub mod surface;
-pub mod switching;
-pub mod system;
-pub mod verify;
+pub mod sim;
+pub mod sliding;
 
-pub use actuator::Actuator;
-pub use channels::{ChannelSplit, PhysicalPlant, SplitChannels};
 pub use condition::Condition;
-pub use controller::{ControlOutput, Controller, Exogenous};
 pub use error::{Error, Result};
-pub use hinf::{
+pub use hinf::periodic::HarmonicQuadraticStorage;
+pub use hinf::riccati::{HinfRiccatiProblem, QuadraticPerformance};
+pub use hinf::storage::{
     hji_residual, HInfController, HjiTerms, NonlinearHInf, PerformanceOutput, QuadraticStorage,
     StorageFunction, WeightedStateOutput, ZeroFeedback,
 };
-pub use integrator::{integrate, Integrator, RightHandSide, StepStats};
-pub use linearize::{Linearizable, Linearization};
-pub use metrics::{ErrorMetrics, Metrics, MetricsAccumulator};
-pub use periodic::HarmonicQuadraticStorage;
-pub use riccati::{HinfRiccatiProblem, QuadraticPerformance};
+pub use model::channels::{ChannelSplit, PhysicalPlant, SplitChannels};
+pub use model::linearize::{Linearizable, Linearization};
+pub use model::system::{channel_coupling, AffineSystem, LinearSystem};
 pub use scalar::{lit, sgn, to_f64, Scalar};
-pub use signal::{
+pub use sim::actuator::Actuator;
+pub use sim::controller::{ControlOutput, Controller, Exogenous};
+pub use sim::integrator::{integrate, Integrator, RightHandSide, StepStats};
+pub use sim::metrics::{ErrorMetrics, Metrics, MetricsAccumulator};
+pub use sim::signal::{
     BoxedSignal, Constant, ConstantReference, Reference, Signal, SignalSum, Sine, SineReference,
     Sinusoid, Square, Step, SumOfSines, VectorSignal, Zero,
 };
-pub use simulator::{
+pub use sim::simulator::{
     write_csv_row, ControllerMode, Run, RunBuffers, Sample, SimulationOptions, Simulator,
 };
-pub use state::{Augmented, OdeState};
-pub use surface::{
+pub use sim::state::{Augmented, OdeState};
+pub use sliding::surface::{
     infinity_norm, spectral_norm, GainBounds, IntegralSlidingSurface, SlidingSurface,
 };
-pub use switching::{SwitchingFunction, SwitchingLaw};
-pub use system::{channel_coupling, AffineSystem, LinearSystem};
+pub use sliding::switching::{SwitchingFunction, SwitchingLaw};

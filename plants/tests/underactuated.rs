@@ -88,7 +88,7 @@ fn point_mass_cart_pole_linearises_to_the_textbook_model() {
         );
         let u = Vector1::new(4.0 * rnd(&mut seed));
         let a = plant.state_jacobian(&x, &u, 0.0);
-        let n = ismh::linearize::numerical_jacobian(&sys, &x, &u, 0.0);
+        let n = ismh::model::linearize::numerical_jacobian(&sys, &x, &u, 0.0);
         assert!((a - n).amax() < 1e-7 * a.amax().max(1.0), "{a} {n}");
     }
 }

@@ -8,9 +8,9 @@
 //!
 //! Three steps make it usable from scenario files and the `ismh` command line:
 //! 1. implement [`ismh::AffineSystem`] (the physics);
-//! 2. implement [`ismh_cli::registry::PlantPlugin`] under a `#[typetag::serde(name = …)]`
+//! 2. implement [`ismh_scenario::registry::PlantPlugin`] under a `#[typetag::serde(name = …)]`
 //!    (the name used in files);
-//! 3. list it with [`ismh_cli::register_plugin!`] (so `ismh plugins` shows it).
+//! 3. list it with [`ismh_scenario::register_plugin!`] (so `ismh plugins` shows it).
 //!
 //! Because its dimensions are those of the FJR (4 states, 1 input, 1 unmatched channel),
 //! the built-in `ismh_fjr` and `cao_xu_fjr` controllers can drive it; the friction then
@@ -19,7 +19,7 @@
 use std::any::Any;
 
 use ismh::{AffineSystem, Result};
-use ismh_cli::registry::{boxed_plant, Dims, PlantPlugin};
+use ismh_scenario::registry::{boxed_plant, Dims, PlantPlugin};
 use nalgebra::{SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
@@ -109,7 +109,7 @@ impl PlantPlugin for FrictionJoint {
     }
 }
 
-ismh_cli::register_plugin!(
+ismh_scenario::register_plugin!(
     Plant,
     "flexible_joint_with_friction",
     "FJR with viscous and Coulomb link friction (example of a user plant)",

@@ -7,5 +7,5 @@
 use custom_plant as _;
 
 fn main() -> std::process::ExitCode {
-    ismh_cli::cli::main()
+    ismh_cli::main()
 }

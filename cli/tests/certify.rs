@@ -1,0 +1,446 @@
+//! `ismh certify` and the L2 gains three ways, against theory and the certificate
+//! specification (`hinf-certificate.md`):
+//!
+//! * certified γ ≥ true H∞ norm ≥ every empirical γ̂ from x(0) = 0 (theory: the HJI
+//!   certificate bounds the L2 gain, which is the H∞ norm of the linear closed loop,
+//!   and any finite run from rest has ‖z‖₂ ≤ ‖T‖∞ ‖w_u‖₂), for the paper's gains and
+//!   three sets not in the paper, with oracle derivatives;
+//! * with nominal derivatives the bound is the norm of the system the controller runs
+//!   (spec: 0.25325 with u0, 0.28638 without for set 1);
+//! * the steady-state γ̂ of a sine approaches ‖G(jω)‖ (sinusoidal steady state of an LTI
+//!   system), at the peak the norm itself;
+//! * the command line (the real binary) reports erratum E2 and E8 with the numbers.
+//!
+//! Run-time choices (the test profile runs ~10⁶ RK4 steps per second): RK4 at
+//! h = 10⁻⁴ s, stable for the stiff rotor pole (|λ| ≤ 6.3·10³ s⁻¹ here, h|λ| ≤ 0.63 <
+//! 2.78); the switching law is tanh with width 1 and Γ = 1.5, above every ISM bound of
+//! the runs (W_m = 0; [11] asks Γ > (J/m)·W_u ≤ 0.02·√32), and its boundary layer has
+//! the rate Γ/(J²·width) = 3750 s⁻¹ (h·rate = 0.375), so u1 is smooth and reproduces the
+//! ideal sliding motion without the O(hΓ/J) chattering of the sign law. The peak sine
+//! runs 20 periods (≈ 18 s) with the steady state over the last 10; the others 6 s.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use ismh::sim::signal::{BandLimitedNoise, BandLimitedNoiseParams, Chirp};
+use ismh::Signal;
+use ismh_controllers::DerivativeModel;
+use ismh_paper::certify::{certify, ismh_params, CertifyOptions, HinfReport, SignalKind};
+use ismh_scenario::registry::SignalPlugin;
+use ismh_scenario::scenario::{Format, LoadedScenario, Scenario};
+
+/// Gains (k_pc, k_dc, k_pf, k_df, β4, β6).
+type Gains = (f64, f64, f64, f64, f64, f64);
+
+const SET1: Gains = (50.0, 5.0, 10.0, 1.0, 5.0, 100.0);
+const SET2: Gains = (60.0, 5.0, 10.0, 0.5, 5.0, 20.0);
+/// Not in the paper: a softer and better damped link loop, a stiff link loop with a
+/// large β6, and a lightly damped one (ζ ≈ 0.25) with a small β4.
+const OTHERS: [Gains; 3] = [
+    (20.0, 8.0, 30.0, 2.0, 3.0, 50.0),
+    (80.0, 12.0, 5.0, 0.5, 4.0, 150.0),
+    (35.0, 3.0, 15.0, 1.5, 2.0, 10.0),
+];
+const M: f64 = 1.0001;
+
+fn scenario_text(name: &str, g: Gains, derivatives: &str) -> String {
+    let (k_pc, k_dc, k_pf, k_df, b4, b6) = g;
+    format!(
+        r#"
+[metadata]
+name = "{name}"
+
+[simulation]
+end = 1.0
+
+[plant]
+type = "flexible_joint"
+m = 1.0001
+k = 100.0
+J = 0.02
+g = 9.81
+
+[controller]
+type = "ismh_fjr"
+k_pc = {k_pc:?}
+k_dc = {k_dc:?}
+k_pf = {k_pf:?}
+k_df = {k_df:?}
+beta4 = {b4:?}
+beta6 = {b6:?}
+switching_gain = 1.5
+switching = {{ type = "tanh", width = 1.0 }}
+derivatives = "{derivatives}"
+
+[integrator]
+type = "rk4"
+step = 1e-4
+
+[reference]
+type = "sine"
+amplitude = 1.0
+frequency = 3.0
+
+[disturbances]
+matched = [{{ type = "square", amplitude = 1.0, frequency = 1.0 }}]
+unmatched = [{{ type = "sine", amplitude = 1.0, frequency = 1.0 }}]
+"#
+    )
+}
+
+fn loaded(name: &str, g: Gains, derivatives: &str) -> LoadedScenario {
+    let path = PathBuf::from(format!("{name}.toml"));
+    let scenario =
+        Scenario::parse(&scenario_text(name, g, derivatives), Format::Toml, &path).unwrap();
+    let report = scenario.check().unwrap();
+    LoadedScenario {
+        path,
+        scenario,
+        report,
+    }
+}
+
+fn hinf(l: &LoadedScenario) -> HinfReport {
+    certify(l, &CertifyOptions::default())
+        .unwrap()
+        .hinf
+        .unwrap()
+}
+
+/// ‖G(jω)‖ of the exact model, written out from the certificate specification's closed
+/// form: ρ·sqrt((1 + ω²)/((k_pc − mω²)² + k_dc²ω²)) (w_u → u0 is zero, so only the link
+/// errors and x3 = (m ẍ1 + k_pc x1 + k_dc ẋ1 + w_u)/k … collapse to this).
+fn exact_gain_at(g: Gains, rho: f64, w: f64) -> f64 {
+    let (k_pc, k_dc, ..) = g;
+    rho * ((1.0 + w * w) / ((k_pc - M * w * w).powi(2) + (k_dc * w).powi(2))).sqrt()
+}
+
+/// sup_ω of [`exact_gain_at`] on a 10⁻⁴ rad/s grid up to 100 rad/s.
+fn exact_norm(g: Gains, rho: f64) -> f64 {
+    (0..=1_000_000)
+        .map(|k| exact_gain_at(g, rho, k as f64 * 1e-4))
+        .fold(0.0, f64::max)
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+/// The checks every scenario passes: γ̂ from rest never exceeds the matching norm, the
+/// steady state of each sine is ‖G(jω)‖ (within 2 %), at the peak the norm.
+fn check_empirical(h: &HinfReport, label: &str) {
+    assert_eq!(h.empirical.len(), 10, "{label}: 5 signals × H∞ on/off");
+    for e in &h.empirical {
+        let norm = h
+            .true_gain(h.derivatives, e.hinf_on)
+            .map(|g| g.value)
+            .unwrap();
+        assert_eq!(e.true_norm, norm);
+        assert!(e.sliding_guaranteed, "{label}: {e:?}");
+        assert!(
+            e.gamma_hat.is_finite() && e.gamma_hat > 0.0 && e.gamma_hat <= norm,
+            "{label}: γ̂ = {} for {} (H∞ {}) above ‖T‖∞ = {norm}",
+            e.gamma_hat,
+            e.signal,
+            e.hinf_on
+        );
+        if let (Some(ss), Some(g)) = (e.steady_gamma_hat, e.gain_at_frequency) {
+            assert!(
+                rel(ss, g) < 0.02,
+                "{label}: steady γ̂ {ss} vs ‖G(jω)‖ {g} for {}",
+                e.signal
+            );
+        }
+    }
+    for on in [true, false] {
+        let peak = h.peak_run(on).unwrap();
+        assert_eq!(peak.kind, SignalKind::Sine);
+        let ss = peak.steady_gamma_hat.unwrap();
+        println!(
+            "{label}: H∞ {on}: peak sine {:.4} rad/s, steady γ̂ {ss:.6} vs ‖T‖∞ {:.6} \
+             ({:+.2e}); run γ̂ {:.6}",
+            peak.frequency.unwrap(),
+            peak.true_norm,
+            ss / peak.true_norm - 1.0,
+            peak.gamma_hat
+        );
+        assert!(
+            rel(ss, peak.true_norm) < 0.02,
+            "{label}: H∞ {on}: {ss} vs {}",
+            peak.true_norm
+        );
+        // The windowed estimate is of ‖G(jω*)‖ ≤ ‖T‖∞, up to integration error.
+        assert!(ss <= peak.true_norm * (1.0 + 2e-3));
+    }
+}
+
+#[test]
+fn certified_bounds_true_bounds_empirical_with_exact_derivatives() {
+    let mut sets = vec![("set 1", SET1), ("set 2", SET2)];
+    sets.extend(OTHERS.iter().map(|g| ("other", *g)));
+    // The spec's table at ρ = 1: (exact γ, [49] γ, true gain).
+    let spec = [
+        (0.2020018, 0.4079413, 0.2019952),
+        (0.2018224, 0.4066237, 0.2016628),
+    ];
+    for (i, (name, g)) in sets.into_iter().enumerate() {
+        let label = format!("{name} {g:?}");
+        let l = loaded("exact", g, "exact");
+        let h = hinf(&l);
+        assert_eq!(h.derivatives, DerivativeModel::Exact);
+        let certified = h.exact.smallest_gamma.unwrap();
+        let paper = h.paper49.smallest_gamma.unwrap();
+        let on = h.true_gain(DerivativeModel::Exact, true).unwrap();
+        let off = h.true_gain(DerivativeModel::Exact, false).unwrap();
+        let truth = exact_norm(g, 1.0);
+        println!(
+            "{label}: certified {certified:.7} ([49] {paper:.7}) ≥ true {:.7} (grid {truth:.7})",
+            on.value
+        );
+        assert!(
+            rel(on.value, truth) < 1e-6,
+            "{label}: {} vs {truth}",
+            on.value
+        );
+        assert!(rel(on.sweep_value, truth) < 1e-6);
+        assert!(certified >= on.value, "{label}: {certified} < {}", on.value);
+        assert!(paper >= certified);
+        // Erratum E8: u0 does not change the exact-model gain.
+        assert!(rel(off.value, on.value) < 1e-9);
+        assert!(h.e8.unchanged_exact);
+        if let Some(&(e, p, t)) = spec.get(i) {
+            assert!(rel(certified, e) < 1e-4, "{label}: {certified} vs spec {e}");
+            assert!(rel(paper, p) < 1e-4, "{label}: {paper} vs spec {p}");
+            assert!(rel(on.value, t) < 1e-6, "{label}: {} vs spec {t}", on.value);
+        }
+        check_empirical(&h, &label);
+        // The exact model's steady state is the closed form at every sine frequency.
+        for e in &h.empirical {
+            if let (Some(w), Some(ss)) = (e.frequency, e.steady_gamma_hat) {
+                let expected = exact_gain_at(g, 1.0, w);
+                assert!(
+                    rel(ss, expected) < 0.02,
+                    "{label}: {ss} vs {expected} at {w}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn nominal_derivatives_are_bounded_by_the_norm_of_the_system_they_run() {
+    // Spec, last section, ρ = 1: (with u0, without u0).
+    for (name, g, (with_u0, without)) in [
+        ("set 1", SET1, (0.25325, 0.28638)),
+        ("set 2", SET2, (0.28212, 0.26151)),
+    ] {
+        let l = loaded("nominal", g, "nominal");
+        let h = hinf(&l);
+        assert_eq!(h.derivatives, DerivativeModel::Nominal);
+        let on = h.true_gain(DerivativeModel::Nominal, true).unwrap().value;
+        let off = h.true_gain(DerivativeModel::Nominal, false).unwrap().value;
+        println!("{name}: nominal-model norms {on:.5} with u0, {off:.5} without");
+        assert!(
+            (on - with_u0).abs() < 1e-3,
+            "{name}: {on} vs spec {with_u0}"
+        );
+        assert!(
+            (off - without).abs() < 1e-3,
+            "{name}: {off} vs spec {without}"
+        );
+        // The certificate (exact model) does not bound what the controller runs.
+        assert!(h.exact.smallest_gamma.unwrap() < on);
+        assert!(!h.e8.unchanged_exact || h.e8.nominal_relative_change > 0.05);
+        check_empirical(&h, name);
+    }
+}
+
+/// Every decimal number in a text.
+fn numbers(text: &str) -> Vec<f64> {
+    text.split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e'))
+        .filter_map(|w| w.trim_matches(|c| c == '.' || c == 'e').parse().ok())
+        .collect()
+}
+
+fn ismh_bin(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ismh"))
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn command_line_reports_e2_and_e8_with_the_numbers() {
+    // The paper's own file (sign law, Γ = 0.05, nominal derivatives, RK4 at 1e-5); the
+    // runs are shortened to RK4 at 1e-4 (stable: h|λ| = 0.63; the sign law's chattering
+    // changes γ̂ by < 1 %).
+    let out = ismh_bin(&[
+        "certify",
+        "scenarios/paper_sim1_ismh.toml",
+        "--step",
+        "1e-4",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    println!("{text}");
+    // E2: Γ = 0.05 against Γ > W_m + (J/m)W_u = 1 + 0.02/1.0001 = 1.019998 ([11]) and
+    // Γ > 1 (exact form).
+    let line_11 = text
+        .lines()
+        .find(|l| l.contains("[11]") && l.contains("VIOLATED"))
+        .unwrap_or_else(|| panic!("no violated [11] line:\n{text}"));
+    assert!(line_11.contains("0.05 ≤ 1.019998"), "{line_11}");
+    // E8 with the spec's numbers: 0.2019952 with and without u0 (exact model), and the
+    // nominal model's 0.25325 / 0.28638.
+    let e8 = text
+        .lines()
+        .find(|l| l.starts_with("Erratum E8"))
+        .unwrap_or_else(|| panic!("no E8 line:\n{text}"));
+    assert!(e8.contains("leaves the w_u → z gain unchanged"), "{e8}");
+    let e8_numbers = numbers(e8);
+    let near = |x: f64, tol: f64| e8_numbers.iter().filter(|v| (*v - x).abs() < tol).count();
+    assert_eq!(near(0.2019952, 1e-7), 2, "{e8}");
+    assert!(near(0.25325, 1e-3) >= 1 && near(0.28638, 1e-3) >= 1, "{e8}");
+    // The certified γ at ρ = 1 (spec 0.2020018) and [49] (0.4079413).
+    let all = numbers(&text);
+    for spec in [0.2020018, 0.4079413] {
+        assert!(
+            all.iter().any(|v| (v - spec).abs() < 1e-7),
+            "{spec}:\n{text}"
+        );
+    }
+
+    let out = ismh_bin(&[
+        "certify",
+        "scenarios/paper_sim1_ismh.toml",
+        "scenarios/paper_sim1_cao_xu.toml",
+        "--json",
+        "--no-simulation",
+    ]);
+    assert!(out.status.success());
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let certs = doc["certificates"].as_array().unwrap();
+    assert_eq!(certs.len(), 2);
+    let ismh = &certs[0];
+    assert_eq!(ismh["controller"], "ismh_fjr");
+    assert_eq!(ismh["hinf"]["e8"]["unchanged_exact"], true);
+    let c11 = ismh["conditions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["id"] == "gain_paper_11")
+        .unwrap();
+    assert_eq!(c11["holds"], false);
+    assert!((c11["required"].as_f64().unwrap() - 1.02).abs() < 1e-3);
+    let exact = ismh["hinf"]["exact"]["smallest_gamma"].as_f64().unwrap();
+    assert!(rel(exact, 0.2020018) < 1e-4);
+    assert!(ismh["hinf"]["empirical"].as_array().unwrap().is_empty());
+    // Cao–Xu: its condition ρ = 6 > W_m = 1 holds; no H∞ certificate.
+    let cx = &certs[1];
+    assert!(cx["hinf"].is_null());
+    assert_eq!(cx["conditions"][0]["holds"], true);
+    let notes = cx["findings"].to_string();
+    assert!(notes.contains("specific to the ismh_fjr"), "{notes}");
+
+    // Bad input: exit code 2.
+    for args in [
+        &["certify", "scenarios/no_such_file.toml"][..],
+        &["certify", "scenarios/paper_sim1_ismh.toml", "--rho", "-1"][..],
+    ] {
+        let out = ismh_bin(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(!out.stderr.is_empty());
+    }
+}
+
+#[test]
+fn new_signals_are_plugins_that_serialise_their_parameters_only() {
+    let text = r#"
+[metadata]
+name = "signals"
+[simulation]
+end = 0.01
+[plant]
+type = "flexible_joint"
+m = 1.0001
+k = 100.0
+J = 0.02
+g = 9.81
+[controller]
+type = "cao_xu_fjr"
+k_p1 = 150.0
+k_d1 = 5.0
+k_p2 = 50.0
+k_d2 = 5.0
+switching_gain = 6.0
+[integrator]
+type = "rk4"
+step = 1e-4
+[reference]
+type = "constant"
+value = 0.0
+[disturbances]
+matched = [{ type = "chirp", amplitude = 0.5, start_frequency = 1.0, end_frequency = 9.0, duration = 4.0 }]
+unmatched = [{ type = "band_limited_noise", amplitude = 2.0, cutoff = 20.0, seed = 3 }]
+"#;
+    let path = Path::new("signals.toml");
+    let scenario = match Scenario::parse(text, Format::Toml, path) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    };
+    let report = scenario.check().unwrap();
+    // Bounds: the chirp's amplitude; the noise's a·√n with the default n = 64.
+    assert_eq!(report.bounds.matched, 0.5);
+    assert!((report.bounds.unmatched - 2.0 * 8.0).abs() < 1e-12);
+    let noise = &scenario.disturbances.unmatched[0];
+    let v = serde_json::to_value(noise).unwrap();
+    assert_eq!(
+        v,
+        serde_json::json!({
+            "type": "band_limited_noise", "amplitude": 2.0, "cutoff": 20.0, "seed": 3,
+            "components": 64
+        })
+    );
+    // The same values after a round trip, and as built directly.
+    let back: Box<dyn SignalPlugin> = serde_json::from_value(v).unwrap();
+    let direct = BandLimitedNoise::new(BandLimitedNoiseParams {
+        amplitude: 2.0,
+        cutoff: 20.0,
+        seed: 3,
+        components: 64,
+    });
+    let (a, b) = (noise.build().unwrap(), back.build().unwrap());
+    for k in 0..50 {
+        let t = 0.37 * k as f64;
+        assert_eq!(a.value(t), b.value(t));
+        assert_eq!(a.value(t), direct.value(t));
+    }
+    let chirp = serde_json::to_value(&scenario.disturbances.matched[0]).unwrap();
+    assert_eq!(chirp["type"], "chirp");
+    let c: Chirp<f64> = serde_json::from_value(serde_json::json!({
+        "amplitude": 0.5, "start_frequency": 1.0, "end_frequency": 9.0, "duration": 4.0
+    }))
+    .unwrap();
+    // φ(4) = (1 + 9)·4/2 = 20 rad.
+    assert!((c.phase(4.0) - 20.0).abs() < 1e-12);
+    // A wrong field is named.
+    let bad = text.replace("seed = 3", "seed = 3, colour = 1");
+    let err = Scenario::parse(&bad, Format::Toml, path)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("colour"), "{err}");
+    let bad = text.replace("cutoff = 20.0", "cutoff = -20.0");
+    let err = Scenario::parse(&bad, Format::Toml, path)
+        .unwrap()
+        .check()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("cutoff"), "{err}");
+    // ismh_params sees no iSMH controller here.
+    assert!(ismh_params(&scenario).unwrap().is_none());
+}

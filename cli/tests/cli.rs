@@ -1,0 +1,374 @@
+//! The real `ismh` binary: bad input gets a clear error and exit code 2, never a panic
+//! and never partial output; good input writes what the command promises.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+fn ismh(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ismh"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A fresh temporary folder.
+fn temp(tag: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let dir = std::env::temp_dir().join(format!(
+        "ismh-cli-{}-{tag}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn paper_sim1() -> String {
+    std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join("scenarios/paper_sim1_ismh.toml"),
+    )
+    .unwrap()
+    .replace("end = 10.0", "end = 0.05")
+}
+
+/// Writes `text` as a scenario, runs `ismh run` on it, and checks the command failed with
+/// exit code 2, said each of `expected`, did not panic, and wrote nothing.
+fn rejects(name: &str, text: &[u8], expected: &[&str]) {
+    let dir = temp(name);
+    let file = dir.join(name);
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let o = ismh(&[
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        file.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+    assert!(!err.contains("panicked"), "{name}: {err}");
+    for e in expected {
+        assert!(err.contains(e), "{name}: expected `{e}` in:\n{err}");
+    }
+    assert!(!out.exists(), "{name}: output was written for bad input");
+    // `check` says the same.
+    let o = ismh(&["check", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{name}: check: {}", stderr(&o));
+}
+
+#[test]
+fn syntax_errors_give_line_and_column() {
+    let bad = paper_sim1().replace("[plant]", "[plant");
+    rejects("syntax.toml", bad.as_bytes(), &["line", "column", "[plant"]);
+    let json = r#"{ "simulation": { "end": 1.0 }, "plant": "#;
+    rejects("syntax.json", json.as_bytes(), &["line 1", "column"]);
+}
+
+#[test]
+fn unknown_plugin_lists_the_known_ones() {
+    let bad = paper_sim1().replace("type = \"flexible_joint\"", "type = \"fjr\"");
+    rejects(
+        "unknown.toml",
+        bad.as_bytes(),
+        &["unknown variant `fjr`", "flexible_joint"],
+    );
+    let bad = paper_sim1().replace("type = \"rk4\"", "type = \"rk5\"");
+    rejects(
+        "unknown_integrator.toml",
+        bad.as_bytes(),
+        &["rk5", "dopri5", "rk4"],
+    );
+}
+
+#[test]
+fn missing_mistyped_and_unknown_fields_are_named() {
+    let missing: String = paper_sim1()
+        .lines()
+        .filter(|l| !l.starts_with("k_pc"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    rejects(
+        "missing.toml",
+        missing.as_bytes(),
+        &["missing field `k_pc`"],
+    );
+    let mistyped = paper_sim1().replace("k_pc = 50.0", "k_pc = \"fifty\"");
+    rejects(
+        "mistyped.toml",
+        mistyped.as_bytes(),
+        &["controller.k_pc", "number"],
+    );
+    let unknown = paper_sim1().replace("g = 9.81", "g = 9.81\nfriction = 0.1");
+    rejects(
+        "unknown_field.toml",
+        unknown.as_bytes(),
+        &["unknown field `friction`", "`J`"],
+    );
+    let no_plant: String = paper_sim1().replace("[plant]", "[plant_]");
+    rejects("no_plant.toml", no_plant.as_bytes(), &["plant"]);
+}
+
+#[test]
+fn bad_numbers_name_the_parameter_and_its_range() {
+    for (from, to, said) in [
+        ("J = 0.02", "J = nan", "plant.J"),
+        ("J = 0.02", "J = -0.02", "plant.J"),
+        ("k_pc = 50.0", "k_pc = -5.0", "controller.k_pc"),
+        (
+            "switching_gain = 0.05",
+            "switching_gain = inf",
+            "controller.switching_gain",
+        ),
+        ("step = 1e-5", "step = 0.0", "integrator.step"),
+        ("end = 0.05", "end = -1.0", "simulation.end"),
+        (
+            "output_interval = 1e-3",
+            "output_interval = 1e308",
+            "simulation.output_interval",
+        ),
+        ("end = 0.05", "end = 1e300", "simulation.output_interval"),
+        ("limit = 10.0", "limit = -10.0", "actuator.limit"),
+        ("frequency = 3.0", "frequency = nan", "reference.frequency"),
+        (
+            "amplitude = 1.0, frequency = 1.0 }]\nunmatched",
+            "amplitude = 1e400, frequency = 1.0 }]\nunmatched",
+            "amplitude",
+        ),
+    ] {
+        let text = paper_sim1().replacen(from, to, 1);
+        assert_ne!(text, paper_sim1(), "{from} not found");
+        rejects("numbers.toml", text.as_bytes(), &[said]);
+    }
+}
+
+#[test]
+fn wrong_dimensions_are_rejected() {
+    let two = paper_sim1().replace(
+        "unmatched = [{ type = \"sine\", amplitude = 1.0, frequency = 1.0 }]",
+        "unmatched = [{ type = \"sine\", amplitude = 1.0, frequency = 1.0 }, { type = \"zero\" }]",
+    );
+    rejects(
+        "dims.toml",
+        two.as_bytes(),
+        &["disturbances.unmatched", "expected 1, found 2"],
+    );
+    let x0 = paper_sim1().replace("mode = ", "initial_state = [0.0, 0.0]\nmode = ");
+    rejects(
+        "x0.toml",
+        x0.as_bytes(),
+        &["simulation.initial_state", "expected 4, found 2"],
+    );
+}
+
+#[test]
+fn non_utf8_and_wrong_extension_are_rejected() {
+    rejects("binary.toml", &[0xff, 0xfe, 0x00, 0x41], &["not UTF-8"]);
+    rejects(
+        "scenario.yaml",
+        paper_sim1().as_bytes(),
+        &[".toml or .json"],
+    );
+    let o = ismh(&["run", "/nonexistent/scenario.toml"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("/nonexistent/scenario.toml"));
+}
+
+#[test]
+fn an_unwritable_out_is_refused_before_any_run() {
+    let dir = temp("unwritable");
+    let file = dir.join("ok.toml");
+    std::fs::write(&file, paper_sim1()).unwrap();
+    // A regular file where a folder is needed.
+    let blocker = dir.join("blocker");
+    std::fs::write(&blocker, b"").unwrap();
+    let out = blocker.join("out");
+    let o = ismh(&[
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("output folder"), "{}", stderr(&o));
+    // One good and one bad file: nothing runs, nothing is written.
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, paper_sim1().replace("J = 0.02", "J = 0.0")).unwrap();
+    let out = dir.join("out");
+    let o = ismh(&[
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        file.to_str().unwrap(),
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!out.exists());
+}
+
+#[test]
+fn run_writes_trajectory_metrics_and_figures() {
+    let dir = temp("run");
+    let file = dir.join("sim.toml");
+    std::fs::write(&file, paper_sim1()).unwrap();
+    let out = dir.join("out");
+    let o = ismh(&[
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        file.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = out.join("paper_sim1_ismh");
+    let csv = std::fs::read_to_string(run.join("trajectory.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert_eq!(
+        header,
+        "t,q,q_dot,theta,theta_dot,q_d,x1,x2,x3,x4,s,u0,u1,tau,voltage,w_m,w_u"
+    );
+    assert_eq!(csv.lines().count(), 1 + 51);
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("metrics.json")).unwrap()).unwrap();
+    assert!(metrics["ismh"]["rms_x1"].is_number());
+    assert_eq!(metrics["ismh"]["complete"], true);
+    for f in ["overview.svg", "overview.png", "conditions.json"] {
+        assert!(run.join(f).exists(), "{f}");
+    }
+    // The table and the violated condition of [11] are printed.
+    assert!(stdout(&o).contains("rms_x1") && stdout(&o).contains("VIOLATED"));
+    // --json prints one JSON document.
+    let o = ismh(&[
+        "run",
+        "--json",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+        file.to_str().unwrap(),
+    ]);
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(doc["runs"][0]["metrics"]["sup_abs_s"].is_number());
+}
+
+#[test]
+fn compare_overlays_runs_and_tabulates_them() {
+    let dir = temp("compare");
+    let a = dir.join("a.toml");
+    let b = dir.join("b.toml");
+    std::fs::write(&a, paper_sim1()).unwrap();
+    let cao = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join("scenarios/paper_sim1_cao_xu.toml"),
+    )
+    .unwrap()
+    .replace("end = 10.0", "end = 0.05");
+    std::fs::write(&b, cao).unwrap();
+    let out = dir.join("out");
+    let o = ismh(&[
+        "compare",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let md = std::fs::read_to_string(out.join("comparison.md")).unwrap();
+    assert!(
+        md.contains("paper_sim1_ismh") && md.contains("paper_sim1_cao_xu"),
+        "{md}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).unwrap())
+            .unwrap();
+    assert!(json["paper_sim1_cao_xu"]["rms_x1"].is_number());
+    for f in [
+        "errors.png",
+        "errors.svg",
+        "sliding_and_command.png",
+        "sliding_and_command.svg",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+}
+
+#[test]
+fn check_and_plugins_report_without_running() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let file = root.join("scenarios/paper_sim1_ismh.toml");
+    let o = ismh(&["check", file.to_str().unwrap()]);
+    assert!(o.status.success());
+    let text = stdout(&o);
+    assert!(text.contains("VIOLATED") && text.contains("[11]"), "{text}");
+    let o = ismh(&["check", "--json", file.to_str().unwrap()]);
+    let doc: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(doc[0]["report"]["dims"]["states"], 4);
+    let o = ismh(&["plugins", "--json"]);
+    let list: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(list
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|p| p["name"] == "ismh_fjr"));
+}
+
+#[test]
+fn every_command_has_help() {
+    for cmd in [
+        &["--help"][..],
+        &["run", "--help"],
+        &["compare", "--help"],
+        &["check", "--help"],
+        &["plugins", "--help"],
+        &["reproduce", "--help"],
+    ] {
+        let o = ismh(cmd);
+        assert!(o.status.success(), "{cmd:?}");
+        assert!(stdout(&o).contains("Usage"), "{cmd:?}");
+    }
+    let o = ismh(&["frobnicate"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn reproduce_writes_the_report_and_all_figures() {
+    let out = temp("reproduce").join("out");
+    let o = ismh(&[
+        "reproduce",
+        "--quiet",
+        "--horizon",
+        "0.3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for fig in ["fig3", "fig4", "fig5", "fig6", "fig7"] {
+        assert!(
+            out.join("figures").join(format!("{fig}.png")).exists(),
+            "{fig}.png"
+        );
+        assert!(
+            out.join("figures").join(format!("{fig}.svg")).exists(),
+            "{fig}.svg"
+        );
+        assert!(
+            report.contains(&format!("figures/{fig}.png")),
+            "{fig} not in the report"
+        );
+    }
+    for section in ["claims, checked", "E2", "E8", "Figure 7"] {
+        assert!(report.contains(section), "{section}");
+    }
+}

@@ -1,0 +1,109 @@
+//! The closed-loop controller interface the [`Simulator`](crate::sim::simulator::Simulator) drives.
+//!
+//! A controller reads the plant state and returns the plant input together with the
+//! quantities the theory talks about (tracking error, sliding variable s, the nominal
+//! part u0 and the switching part u1), so that every figure of merit of spec §9 can be
+//! computed without knowing the controller. Its internal state (for ISM, the integral of
+//! spec \[9\]) is an explicit [`OdeState`] that the simulator advances.
+
+use nalgebra::SVector;
+
+use crate::scalar::Scalar;
+use crate::sim::state::OdeState;
+
+/// The disturbances at time t, as the simulator applies them to the plant.
+///
+/// A realisable controller ignores this. Controllers with an *oracle* option (e.g. exact
+/// derivatives of a backstepping reference, spec §4) may read it; they must say so in
+/// their documentation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Exogenous<T: Scalar, const M: usize, const P: usize> {
+    /// Matched disturbance w_m(t).
+    pub matched: SVector<T, M>,
+    /// Unmatched disturbance w_u(t).
+    pub unmatched: SVector<T, P>,
+    /// Its derivative ẇ_u(t).
+    pub unmatched_rate: SVector<T, P>,
+}
+
+/// What a controller computes at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlOutput<T: Scalar, const N: usize, const M: usize> {
+    /// The plant input (e.g. the motor torque τ of \[31\]) before actuator limits.
+    pub input: SVector<T, M>,
+    /// The nominal (H∞) part u0.
+    pub nominal: SVector<T, M>,
+    /// The switching part u1.
+    pub switching: SVector<T, M>,
+    /// The sliding variable s (or σ).
+    pub sliding: SVector<T, M>,
+    /// The tracking error in the controller's coordinates (e.g. x1…x4 of \[32\]).
+    pub error: SVector<T, N>,
+    /// The reference the primary output should follow (e.g. q_d).
+    pub reference: T,
+}
+
+/// A feedback controller for a plant with N states, M inputs and P unmatched
+/// disturbance channels.
+pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> {
+    /// Internal state advanced by the simulator (use `SVector<T, 0>` for none).
+    type State: OdeState<T>;
+
+    /// Short name for files and tables, e.g. `"ismh"`.
+    fn name(&self) -> &str;
+
+    /// Prepares a run starting at (t0, x0) and returns the initial internal state.
+    /// For ISM this fixes x(t0) so that s(t0) = 0 (spec \[9\]).
+    fn start(&mut self, t0: T, x0: &SVector<T, N>, exogenous: &Exogenous<T, M, P>) -> Self::State;
+
+    /// What the controller computes from the time alone, e.g. its reference and the
+    /// reference's derivatives (use `()` for nothing). The simulator computes it once per
+    /// distinct time and passes it to [`Controller::evaluate_with`], so right-hand-side
+    /// stages that share a time (RK4's two midpoint stages, a step's last stage and its
+    /// end) share it.
+    type TimeTerms: Copy;
+
+    /// The time terms at t (for `TimeTerms = ()`: `fn time_terms(&self, _: T) {}`).
+    fn time_terms(&self, t: T) -> Self::TimeTerms;
+
+    /// The control at (t, x) and the rate of the internal state, with the time terms
+    /// `terms = self.time_terms(t)` already computed.
+    fn evaluate_with(
+        &self,
+        t: T,
+        terms: &Self::TimeTerms,
+        x: &SVector<T, N>,
+        state: &Self::State,
+        exogenous: &Exogenous<T, M, P>,
+    ) -> (ControlOutput<T, N, M>, Self::State);
+
+    /// The control at (t, x) and the rate of the internal state.
+    #[inline(always)]
+    fn evaluate(
+        &self,
+        t: T,
+        x: &SVector<T, N>,
+        state: &Self::State,
+        exogenous: &Exogenous<T, M, P>,
+    ) -> (ControlOutput<T, N, M>, Self::State) {
+        self.evaluate_with(t, &self.time_terms(t), x, state, exogenous)
+    }
+
+    /// Whether [`Controller::evaluate`] reads `exogenous.unmatched_rate` (ẇ_u), as an
+    /// oracle option may. When `false` the simulator does not compute ẇ_u and passes
+    /// zero. The default `true` is always correct; realisable controllers return `false`
+    /// and save the derivative's evaluation at every right-hand side.
+    fn reads_unmatched_rate(&self) -> bool {
+        true
+    }
+
+    /// Name of tracking-error component `i` (default `x1`, `x2`, …).
+    fn error_name(&self, i: usize) -> String {
+        format!("x{}", i + 1)
+    }
+
+    /// Name of the reference column (default `r`).
+    fn reference_name(&self) -> String {
+        "r".into()
+    }
+}

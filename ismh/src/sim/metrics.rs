@@ -1,0 +1,239 @@
+//! Figures of merit of spec §9, accumulated at every integration step.
+//!
+//! Integrals use the trapezoidal rule between consecutive accepted steps, so they are as
+//! fine as the integration itself, not an output grid.
+
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+use crate::scalar::{to_f64, Scalar};
+use crate::sim::integrator::StepStats;
+
+/// Per-component tracking-error figures.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ErrorMetrics {
+    /// (1/T ∫ e² dt)^½.
+    pub rms: f64,
+    /// sup |e|.
+    pub max_abs: f64,
+    /// ∫ |e| dt.
+    pub iae: f64,
+    /// ∫ e² dt.
+    pub ise: f64,
+}
+
+/// The figures of merit of one run (spec §9).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    /// Length T of the run.
+    pub duration: f64,
+    /// One entry per tracking-error component (x1, x2, …).
+    pub errors: Vec<ErrorMetrics>,
+    /// sup ‖v‖∞ of the actuator command (FJR: voltage).
+    pub peak_command: f64,
+    /// ∫ ‖v‖² dt.
+    pub command_energy: f64,
+    /// Time during which some |vᵢ| exceeds the actuator limit (0 without a limit).
+    pub time_over_limit: f64,
+    /// Chattering index: total variation of v over every control update, per second.
+    pub command_variation_per_s: f64,
+    /// sup ‖s‖∞ of the sliding variable.
+    pub sup_abs_sliding: f64,
+    /// (1/T ∫ ‖s‖² dt)^½.
+    pub rms_sliding: f64,
+    /// ∫ ‖z‖² dt with z = (u0, ρ e).
+    pub output_energy: f64,
+    /// ∫ ‖w_u‖² dt.
+    pub disturbance_energy: f64,
+    /// Empirical L2 gain γ̂ = (∫‖z‖²/∫‖w_u‖²)^½; NaN when ∫‖w_u‖² = 0.
+    pub l2_gain: f64,
+    /// Integration counts.
+    pub stats: StepStats,
+}
+
+#[derive(Clone, Copy)]
+struct Point<T: Scalar, const N: usize, const M: usize> {
+    t: T,
+    error: SVector<T, N>,
+    command: SVector<T, M>,
+    sliding_sq: T,
+    z_sq: T,
+    w_sq: T,
+    command_sq: T,
+    over: bool,
+}
+
+/// Accumulates [`Metrics`] step by step without allocating.
+#[derive(Clone)]
+pub struct MetricsAccumulator<T: Scalar, const N: usize, const M: usize> {
+    t0: T,
+    limit: Option<T>,
+    output_weight: T,
+    last: Option<Point<T, N, M>>,
+    iae: SVector<T, N>,
+    ise: SVector<T, N>,
+    max_abs: SVector<T, N>,
+    peak_command: T,
+    command_energy: T,
+    time_over: T,
+    variation: T,
+    sliding_sq: T,
+    sliding_sup: T,
+    z_energy: T,
+    w_energy: T,
+}
+
+impl<T: Scalar, const N: usize, const M: usize> MetricsAccumulator<T, N, M> {
+    /// A fresh accumulator for a run starting at `t0`, with the actuator limit and the
+    /// output weight ρ of z = (u0, ρ e).
+    pub fn new(t0: T, limit: Option<T>, output_weight: T) -> Self {
+        MetricsAccumulator {
+            t0,
+            limit,
+            output_weight,
+            last: None,
+            iae: SVector::zeros(),
+            ise: SVector::zeros(),
+            max_abs: SVector::zeros(),
+            peak_command: T::zero(),
+            command_energy: T::zero(),
+            time_over: T::zero(),
+            variation: T::zero(),
+            sliding_sq: T::zero(),
+            sliding_sup: T::zero(),
+            z_energy: T::zero(),
+            w_energy: T::zero(),
+        }
+    }
+
+    /// Adds the instant t (non-decreasing) to the figures.
+    #[inline(always)]
+    pub fn record<const P: usize>(
+        &mut self,
+        t: T,
+        error: &SVector<T, N>,
+        command: &SVector<T, M>,
+        nominal: &SVector<T, M>,
+        sliding: &SVector<T, M>,
+        unmatched: &SVector<T, P>,
+    ) {
+        let rho2 = self.output_weight * self.output_weight;
+        let command_abs = command.amax();
+        let point = Point {
+            t,
+            error: *error,
+            command: *command,
+            sliding_sq: sliding.norm_squared(),
+            z_sq: nominal.norm_squared() + error.norm_squared() * rho2,
+            w_sq: unmatched.norm_squared(),
+            command_sq: command.norm_squared(),
+            over: self.limit.is_some_and(|l| command_abs > l),
+        };
+        self.max_abs = self.max_abs.zip_map(error, |m, e| m.max(e.abs()));
+        self.peak_command = self.peak_command.max(command_abs);
+        self.sliding_sup = self.sliding_sup.max(sliding.amax());
+        if let Some(prev) = self.last {
+            let dt = t - prev.t;
+            let half = dt * crate::scalar::lit(0.5);
+            self.iae += (prev.error.abs() + error.abs()) * half;
+            self.ise += (prev.error.component_mul(&prev.error) + error.component_mul(error)) * half;
+            self.command_energy += (prev.command_sq + point.command_sq) * half;
+            self.sliding_sq += (prev.sliding_sq + point.sliding_sq) * half;
+            self.z_energy += (prev.z_sq + point.z_sq) * half;
+            self.w_energy += (prev.w_sq + point.w_sq) * half;
+            self.time_over += match (prev.over, point.over) {
+                (true, true) => dt,
+                (false, false) => T::zero(),
+                _ => half,
+            };
+            self.variation += (command - prev.command).abs().sum();
+        }
+        self.last = Some(point);
+    }
+
+    /// The figures for the run so far.
+    pub fn finish(&self, stats: StepStats) -> Metrics {
+        let end = self.last.map_or(self.t0, |p| p.t);
+        let duration = to_f64(end - self.t0);
+        let per_second = |v: T| {
+            if duration > 0.0 {
+                to_f64(v) / duration
+            } else {
+                0.0
+            }
+        };
+        let w = to_f64(self.w_energy);
+        Metrics {
+            duration,
+            errors: (0..N)
+                .map(|i| ErrorMetrics {
+                    rms: per_second(self.ise[i]).sqrt(),
+                    max_abs: to_f64(self.max_abs[i]),
+                    iae: to_f64(self.iae[i]),
+                    ise: to_f64(self.ise[i]),
+                })
+                .collect(),
+            peak_command: to_f64(self.peak_command),
+            command_energy: to_f64(self.command_energy),
+            time_over_limit: to_f64(self.time_over),
+            command_variation_per_s: per_second(self.variation),
+            sup_abs_sliding: to_f64(self.sliding_sup),
+            rms_sliding: per_second(self.sliding_sq).sqrt(),
+            output_energy: to_f64(self.z_energy),
+            disturbance_energy: w,
+            l2_gain: if w > 0.0 {
+                (to_f64(self.z_energy) / w).sqrt()
+            } else {
+                f64::NAN
+            },
+            stats,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Vector1, Vector2};
+
+    #[test]
+    fn sine_error_has_rms_one_over_sqrt_two() {
+        // e = sin t over [0, 2π]: RMS 1/√2, IAE 4, ISE π; v = 2: energy 8π, never over 3.
+        let mut acc = MetricsAccumulator::<f64, 2, 1>::new(0.0, Some(3.0), 1.0);
+        let n = 20_000;
+        for k in 0..=n {
+            let t = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+            let e = Vector2::new(t.sin(), 0.0);
+            acc.record(
+                t,
+                &e,
+                &Vector1::new(2.0),
+                &Vector1::zeros(),
+                &Vector1::new(0.0),
+                &Vector1::new(t.sin()),
+            );
+        }
+        let m = acc.finish(StepStats::default());
+        assert!((m.errors[0].rms - 0.5_f64.sqrt()).abs() < 1e-7);
+        assert!((m.errors[0].iae - 4.0).abs() < 1e-6);
+        assert!((m.errors[0].ise - std::f64::consts::PI).abs() < 1e-6);
+        assert!((m.command_energy - 8.0 * std::f64::consts::PI).abs() < 1e-9);
+        assert_eq!(m.time_over_limit, 0.0);
+        assert_eq!(m.command_variation_per_s, 0.0);
+        // z = e, w = sin: the gain is exactly 1.
+        assert!((m.l2_gain - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn time_over_limit_and_variation_count_a_jump() {
+        let mut acc = MetricsAccumulator::<f64, 1, 1>::new(0.0, Some(1.0), 1.0);
+        let z = Vector1::zeros();
+        acc.record(0.0, &z, &Vector1::new(0.0), &z, &z, &z);
+        acc.record(1.0, &z, &Vector1::new(2.0), &z, &z, &z);
+        acc.record(3.0, &z, &Vector1::new(2.0), &z, &z, &z);
+        let m = acc.finish(StepStats::default());
+        assert_eq!(m.time_over_limit, 0.5 + 2.0);
+        assert_eq!(m.command_variation_per_s, 2.0 / 3.0);
+        assert!(m.l2_gain.is_nan());
+    }
+}

@@ -1,0 +1,5 @@
+//! Integral sliding mode (docs/method.md §2): the sliding surface with its integral
+//! state, the gain bounds that make it attractive, and the switching laws.
+
+pub mod surface;
+pub mod switching;

@@ -1,0 +1,123 @@
+//! The flexible-joint robot plant \[28\]–\[29\] and its two tracking controllers,
+//! iSMH and Cao–Xu, under their scenario-file names, with the names and units of their
+//! signals (docs/method.md §4, §5, §9).
+
+use std::any::Any;
+
+use super::reference_for;
+use crate::dynrun::{simulate_static, DynRun, MetricNaming};
+use crate::register_plugin;
+use crate::registry::{
+    boxed_plant, ControllerPlugin, Dims, DisturbanceBounds, PlantPlugin, RunSetup,
+};
+use ismh::{Condition, Result};
+use ismh_controllers::{CaoXuFjrParams, IsmhFjrParams};
+use ismh_plants::FlexibleJointRobot;
+
+const FJR_DIMS: Dims = Dims {
+    states: 4,
+    inputs: 1,
+    unmatched: 1,
+};
+
+// ---------------------------------------------------------------- plants
+
+#[typetag::serde(name = "flexible_joint")]
+impl PlantPlugin for FlexibleJointRobot<f64> {
+    fn dims(&self) -> Dims {
+        FJR_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        self.params.validate("plant")
+    }
+    fn build(&self) -> Result<Box<dyn Any + Send>> {
+        Ok(boxed_plant(FlexibleJointRobot::new(self.params)?))
+    }
+}
+register_plugin!(
+    Plant,
+    "flexible_joint",
+    "one-link flexible-joint robot [28]-[29]: states (q, q_dot, theta, theta_dot), input tau",
+    FlexibleJointRobot::<f64>::paper()
+);
+
+// ---------------------------------------------------------------- controllers
+
+/// Units of the FJR errors (x1, x3 in rad; x2, x4 in rad/s) and of s (rad/s, like x4).
+fn fjr_units() -> (Vec<String>, String) {
+    let naming = fjr_naming();
+    (naming.error_units, naming.sliding_unit)
+}
+
+#[typetag::serde(name = "ismh_fjr")]
+impl ControllerPlugin for IsmhFjrParams<f64> {
+    fn dims(&self) -> Dims {
+        FJR_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        IsmhFjrParams::validate(self)
+    }
+    fn needs_reference(&self) -> bool {
+        true
+    }
+    fn units(&self) -> (Vec<String>, String) {
+        fjr_units()
+    }
+    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+        IsmhFjrParams::conditions(self, bounds.matched, bounds.unmatched)
+    }
+    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+        let controller = self.build(reference_for(&setup, "ismh_fjr")?)?;
+        simulate_static(plant, controller, setup)
+    }
+}
+register_plugin!(
+    Controller,
+    "ismh_fjr",
+    "iSMH tracking controller for the FJR: ISM (corrected [10]) + nonlinear H-infinity [50]",
+    IsmhFjrParams::<f64>::paper_sim1()
+);
+
+#[typetag::serde(name = "cao_xu_fjr")]
+impl ControllerPlugin for CaoXuFjrParams<f64> {
+    fn dims(&self) -> Dims {
+        FJR_DIMS
+    }
+    fn validate(&self) -> Result<()> {
+        CaoXuFjrParams::validate(self)
+    }
+    fn needs_reference(&self) -> bool {
+        true
+    }
+    fn units(&self) -> (Vec<String>, String) {
+        fjr_units()
+    }
+    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+        CaoXuFjrParams::conditions(self, bounds.matched, bounds.unmatched)
+    }
+    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+        let controller = self.build(reference_for(&setup, "cao_xu_fjr")?)?;
+        simulate_static(plant, controller, setup)
+    }
+}
+register_plugin!(
+    Controller,
+    "cao_xu_fjr",
+    "Cao-Xu comparison controller for the FJR [53], [56], [61]-[62]",
+    CaoXuFjrParams::<f64>::paper_sim1()
+);
+
+/// The names of the FJR figures of merit (spec §9): errors x1…x4, command `voltage`
+/// (symbol `v`, unit V) with the 10 V limit.
+pub fn fjr_naming() -> MetricNaming {
+    let s = |v: &str| v.to_string();
+    MetricNaming {
+        errors: vec![s("x1"), s("x2"), s("x3"), s("x4")],
+        command: s("voltage"),
+        symbol: s("v"),
+        limit: Some(10.0),
+        error_units: vec![s("rad"), s("rad/s"), s("rad"), s("rad/s")],
+        sliding_unit: s("rad/s"),
+        command_unit: s("V"),
+    }
+}

@@ -1,0 +1,275 @@
+//! The built-in plugins: every plant, controller, integrator, reference, disturbance and
+//! switching law of the workspace under its stable scenario-file name (one module per
+//! plant family: [`fjr`], [`underactuated`]; the integrators, references, disturbances and
+//! switching laws here).
+
+pub mod fjr;
+pub mod underactuated;
+
+use ismh::sim::signal::{BandLimitedNoise, BandLimitedNoiseParams, Chirp};
+use ismh::{
+    BoxedSignal, Constant, ConstantReference, Error, Reference, Result, SignalSum, Sine,
+    SineReference, Square, Step, SumOfSines, SwitchingFunction, Zero,
+};
+use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
+use serde::{Deserialize, Serialize};
+
+use crate::register_plugin;
+use crate::registry::{
+    BuiltinIntegrator, IntegratorPlugin, PluginEntry, PluginKind, ReferencePlugin, RunSetup,
+    SignalPlugin,
+};
+
+/// The scenario's reference, or an error saying a tracking controller needs one.
+pub fn reference_for(
+    setup: &RunSetup<'_>,
+    controller: &str,
+) -> Result<Box<dyn Reference<f64> + Send + Sync>> {
+    match setup.reference {
+        Some(r) => r.build(),
+        None => Err(Error::Config(format!(
+            "controller `{controller}` tracks a link reference: add a [reference] table \
+             (e.g. type = \"sine\", amplitude = 1.0, frequency = 3.0)"
+        ))),
+    }
+}
+
+// ---------------------------------------------------------------- integrators
+
+macro_rules! integrator_plugin {
+    ($ty:ty, $name:literal, $variant:ident, $summary:literal, $example:expr) => {
+        #[typetag::serde(name = $name)]
+        impl IntegratorPlugin for $ty {
+            fn validate(&self) -> Result<()> {
+                ismh::Integrator::<f64>::workspace::<nalgebra::SVector<f64, 1>>(self).map(|_| ())
+            }
+            fn builtin(&self) -> BuiltinIntegrator<'_> {
+                BuiltinIntegrator::$variant(self)
+            }
+        }
+        register_plugin!(Integrator, $name, $summary, $example);
+    };
+}
+
+integrator_plugin!(
+    Euler,
+    "euler",
+    Euler,
+    "explicit Euler, fixed step `step`",
+    Euler { step: 1e-5 }
+);
+integrator_plugin!(
+    Rk4,
+    "rk4",
+    Rk4,
+    "classical Runge-Kutta 4, fixed step `step`",
+    Rk4 { step: 1e-5 }
+);
+integrator_plugin!(
+    Dp5Fixed,
+    "dp5",
+    Dp5,
+    "Dormand-Prince 5th-order formula, fixed step `step`",
+    Dp5Fixed { step: 1e-5 }
+);
+integrator_plugin!(
+    Dopri5,
+    "dopri5",
+    Dopri5,
+    "Dormand-Prince 5(4), Hairer's step control, dense output",
+    Dopri5::default()
+);
+
+// ---------------------------------------------------------------- references
+
+macro_rules! reference_plugin {
+    ($ty:ty, $name:literal, $summary:literal, $example:expr) => {
+        #[typetag::serde(name = $name)]
+        impl ReferencePlugin for $ty {
+            fn build(&self) -> Result<Box<dyn Reference<f64> + Send + Sync>> {
+                Reference::validate(self, "reference")?;
+                Ok(Box::new(self.clone()))
+            }
+        }
+        register_plugin!(Reference, $name, $summary, $example);
+    };
+}
+
+reference_plugin!(
+    ConstantReference<f64>,
+    "constant",
+    "set point r = value",
+    ConstantReference { value: 0.5 }
+);
+reference_plugin!(
+    SineReference<f64>,
+    "sine",
+    "r = amplitude sin(frequency t + phase) + offset ([64] is sin 3t)",
+    SineReference::<f64>::paper()
+);
+reference_plugin!(
+    SumOfSines<f64>,
+    "sum_of_sines",
+    "r = sum of amplitude sin(frequency t + phase) terms + offset ([65])",
+    SumOfSines::<f64>::paper()
+);
+
+// ---------------------------------------------------------------- disturbances
+
+macro_rules! signal_plugin {
+    ($ty:ty, $name:literal, $summary:literal, $example:expr) => {
+        #[typetag::serde(name = $name)]
+        impl SignalPlugin for $ty {
+            fn build(&self) -> Result<BoxedSignal<f64>> {
+                ismh::Signal::<f64>::validate(self, $name)?;
+                Ok(Box::new(self.clone()))
+            }
+        }
+        register_plugin!(Disturbance, $name, $summary, $example);
+    };
+}
+
+signal_plugin!(Zero, "zero", "w = 0", Zero {});
+signal_plugin!(
+    Constant<f64>,
+    "constant",
+    "w = value",
+    Constant { value: 0.1 }
+);
+signal_plugin!(
+    Sine<f64>,
+    "sine",
+    "w = amplitude sin(frequency t + phase) + offset (the paper's w_u = sin t)",
+    Sine {
+        amplitude: 1.0,
+        frequency: 1.0,
+        phase: 0.0,
+        offset: 0.0
+    }
+);
+signal_plugin!(
+    Square<f64>,
+    "square",
+    "square wave with MATLAB's square() phase (the paper's w_m: amplitude 1, 1 rad/s)",
+    Square {
+        amplitude: 1.0,
+        frequency: 1.0,
+        phase: 0.0
+    }
+);
+signal_plugin!(
+    Step<f64>,
+    "step",
+    "w = before for t < time, after from then on",
+    Step {
+        time: 1.0,
+        before: 0.0,
+        after: 0.5
+    }
+);
+
+signal_plugin!(
+    Chirp<f64>,
+    "chirp",
+    "linear sweep w = amplitude sin(phase), frequency rising from start_frequency to \
+     end_frequency (rad/s) over duration s, then held",
+    Chirp {
+        amplitude: 1.0,
+        start_frequency: 0.5,
+        end_frequency: 30.0,
+        duration: 20.0
+    }
+);
+signal_plugin!(
+    BandLimitedNoise<f64>,
+    "band_limited_noise",
+    "deterministic noise: components sines below cutoff (rad/s), seeded phases, RMS \
+     amplitude/sqrt(2)",
+    BandLimitedNoise::new(BandLimitedNoiseParams {
+        amplitude: 1.0,
+        cutoff: 30.0,
+        seed: 1,
+        components: 64
+    })
+);
+
+/// The sum of other disturbance signals (`type = "sum"`, `terms = [...]`).
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SumSignal {
+    /// The terms, each a disturbance plugin.
+    pub terms: Vec<Box<dyn SignalPlugin>>,
+}
+
+#[typetag::serde(name = "sum")]
+impl SignalPlugin for SumSignal {
+    fn build(&self) -> Result<BoxedSignal<f64>> {
+        let terms = self
+            .terms
+            .iter()
+            .map(|t| t.build())
+            .collect::<Result<_>>()?;
+        Ok(Box::new(SignalSum { terms }))
+    }
+}
+register_plugin!(
+    Disturbance,
+    "sum",
+    "sum of the disturbance signals in `terms`",
+    SumSignal {
+        terms: vec![
+            Box::new(Sine {
+                amplitude: 1.0,
+                frequency: 1.0,
+                phase: 0.0,
+                offset: 0.0
+            }),
+            Box::new(Step {
+                time: 2.0,
+                before: 0.0,
+                after: 0.2
+            }),
+        ]
+    }
+);
+
+// ---------------------------------------------------------------- switching laws
+
+macro_rules! switching_entry {
+    ($name:literal, $summary:literal, $example:expr) => {
+        inventory::submit! {
+            PluginEntry {
+                kind: PluginKind::SwitchingLaw,
+                name: $name,
+                summary: $summary,
+                example: || serde_json::to_value(&$example),
+            }
+        }
+    };
+}
+
+switching_entry!(
+    "sign",
+    "u1 = -Gamma sgn((DB)^T s): the corrected law (erratum E1)",
+    SwitchingFunction::<f64>::Sign
+);
+switching_entry!(
+    "unit_vector",
+    "u1 = -Gamma xi/|xi| (Cao-Xu [61])",
+    SwitchingFunction::<f64>::UnitVector
+);
+switching_entry!(
+    "saturation",
+    "boundary layer u1 = -Gamma sat(xi/width)",
+    SwitchingFunction::<f64>::Saturation { width: 0.01 }
+);
+switching_entry!(
+    "tanh",
+    "smooth u1 = -Gamma tanh(xi/width)",
+    SwitchingFunction::<f64>::Tanh { width: 0.01 }
+);
+switching_entry!(
+    "paper_literal_sign_of_s",
+    "the paper's printed [10], -Gamma sgn(s): diverges when DB < 0 (erratum E1)",
+    SwitchingFunction::<f64>::PaperLiteralSignOfS
+);

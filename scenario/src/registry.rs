@@ -1,0 +1,289 @@
+//! The plugin registry: the dynamic edge of the framework.
+//!
+//! The numeric core is generic and static. Scenario files need the opposite: a plant,
+//! controller, integrator, reference or disturbance chosen by name at run time. Each role
+//! has an object-safe trait on `f64`, tagged with [`typetag`] so a `Box<dyn …>` reads and
+//! writes itself with a `type = "name"` field; its `build`/`simulate` method hands back
+//! the statically typed object, so the simulation loop stays monomorphised.
+//!
+//! Every plugin is also entered in a listing ([`plugins`]) with an example instance, so
+//! `ismh plugins` can show its parameters and the tests can round-trip every one.
+//!
+//! ## Adding a plugin in your own crate
+//!
+//! ```ignore
+//! #[typetag::serde(name = "my_plant")]
+//! impl ismh_scenario::registry::PlantPlugin for MyPlant { /* dims, validate, build */ }
+//! ismh_scenario::register_plugin!(Plant, "my_plant", "what it is", MyPlant::default());
+//! ```
+//!
+//! Registration works through link-time sections: a plugin crate that the final binary
+//! never references contributes nothing. When your plugins live in a library crate
+//! separate from your `main`, reference it once in `main.rs`: `use my_plugins as _;`.
+
+use std::any::Any;
+use std::fmt::Debug;
+
+use ismh::{AffineSystem, BoxedSignal, Condition, Reference, Result};
+use serde::Serialize;
+
+pub use inventory;
+pub use serde_json;
+
+/// State, input and unmatched-disturbance dimensions (N, M, P) of spec §1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Dims {
+    /// N: plant states.
+    pub states: usize,
+    /// M: inputs (= matched disturbance channels).
+    pub inputs: usize,
+    /// P: unmatched disturbance channels.
+    pub unmatched: usize,
+}
+
+impl std::fmt::Display for Dims {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} states, {} inputs, {} unmatched channels",
+            self.states, self.inputs, self.unmatched
+        )
+    }
+}
+
+/// A plant built from a scenario: `Box<dyn AffineSystem<f64, N, M, P> + Send + Sync>`.
+pub type DynPlant<const N: usize, const M: usize, const P: usize> =
+    Box<dyn AffineSystem<f64, N, M, P> + Send + Sync>;
+
+/// Wraps a plant for [`PlantPlugin::build`].
+pub fn boxed_plant<S, const N: usize, const M: usize, const P: usize>(
+    plant: S,
+) -> Box<dyn Any + Send>
+where
+    S: AffineSystem<f64, N, M, P> + Send + Sync + 'static,
+{
+    let plant: DynPlant<N, M, P> = Box::new(plant);
+    Box::new(plant)
+}
+
+/// A plant that can be named in a scenario file.
+#[typetag::serde(tag = "type")]
+pub trait PlantPlugin: Debug + Send + Sync {
+    /// Its dimensions.
+    fn dims(&self) -> Dims;
+    /// Checks the parameters (names and ranges in the error).
+    ///
+    /// # Errors
+    /// The first invalid parameter.
+    fn validate(&self) -> Result<()>;
+    /// The plant, as [`boxed_plant`] wraps it.
+    ///
+    /// # Errors
+    /// Invalid parameters.
+    fn build(&self) -> Result<Box<dyn Any + Send>>;
+}
+
+/// What a controller needs to know to run: everything in the scenario but the plant.
+pub struct RunSetup<'a> {
+    /// The reference, if the scenario has one.
+    pub reference: Option<&'a dyn ReferencePlugin>,
+    /// Matched disturbances (one per input, or none for zero).
+    pub matched: &'a [Box<dyn SignalPlugin>],
+    /// Unmatched disturbances (one per channel, or none for zero).
+    pub unmatched: &'a [Box<dyn SignalPlugin>],
+    /// The integrator.
+    pub integrator: &'a dyn IntegratorPlugin,
+    /// Run settings.
+    pub options: ismh::SimulationOptions<f64>,
+    /// Initial plant state (empty for zero).
+    pub initial_state: &'a [f64],
+    /// Naming of the figures of merit.
+    pub naming: crate::dynrun::MetricNaming,
+    /// Called with the simulated time after each output sample.
+    pub progress: Option<Progress>,
+}
+
+/// A progress callback: called with the simulated time after each output sample.
+pub type Progress = Box<dyn FnMut(f64) + Send>;
+
+/// Disturbance bounds W_m, W_u (spec §1), for gain conditions.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct DisturbanceBounds {
+    /// ‖w_m‖∞ bound.
+    pub matched: f64,
+    /// ‖w_u‖∞ bound.
+    pub unmatched: f64,
+}
+
+/// A controller that can be named in a scenario file.
+#[typetag::serde(tag = "type")]
+pub trait ControllerPlugin: Debug + Send + Sync {
+    /// The plant dimensions it is designed for.
+    fn dims(&self) -> Dims;
+    /// Checks the parameters.
+    ///
+    /// # Errors
+    /// The first invalid parameter.
+    fn validate(&self) -> Result<()>;
+    /// Units of its tracking-error components and of its sliding variable, for plot
+    /// labels (default: none).
+    fn units(&self) -> (Vec<String>, String) {
+        (Vec::new(), String::new())
+    }
+    /// Whether it needs a `reference` in the scenario.
+    fn needs_reference(&self) -> bool {
+        false
+    }
+    /// The gain conditions of its theory for the given disturbance bounds (reported, not
+    /// enforced).
+    ///
+    /// # Errors
+    /// Parameters for which the conditions cannot be evaluated.
+    fn conditions(&self, _bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+        Ok(Vec::new())
+    }
+    /// Builds itself and simulates the plant (from [`PlantPlugin::build`]); most
+    /// implementations are one call of [`crate::dynrun::simulate_static`].
+    ///
+    /// # Errors
+    /// Set-up errors; a run-time failure is kept in the returned run.
+    fn simulate(
+        &self,
+        plant: Box<dyn Any + Send>,
+        setup: RunSetup<'_>,
+    ) -> Result<crate::dynrun::DynRun>;
+}
+
+/// The built-in integrators a scenario can name. Integrators are generic over the state
+/// type, so a scenario can only use these; user integrators work from Rust code.
+#[derive(Clone, Copy, Debug)]
+pub enum BuiltinIntegrator<'a> {
+    /// Explicit Euler.
+    Euler(&'a ismh_integrators::Euler),
+    /// Classical RK4.
+    Rk4(&'a ismh_integrators::Rk4),
+    /// Fixed-step Dormand–Prince 5.
+    Dp5(&'a ismh_integrators::Dp5Fixed),
+    /// Adaptive Dormand–Prince 5(4).
+    Dopri5(&'a ismh_integrators::Dopri5),
+}
+
+/// An integrator that can be named in a scenario file.
+#[typetag::serde(tag = "type")]
+pub trait IntegratorPlugin: Debug + Send + Sync {
+    /// Checks the configuration.
+    ///
+    /// # Errors
+    /// The first invalid setting.
+    fn validate(&self) -> Result<()>;
+    /// The integrator itself.
+    fn builtin(&self) -> BuiltinIntegrator<'_>;
+}
+
+/// A reference signal that can be named in a scenario file.
+#[typetag::serde(tag = "type")]
+pub trait ReferencePlugin: Debug + Send + Sync {
+    /// The reference.
+    ///
+    /// # Errors
+    /// Invalid parameters.
+    fn build(&self) -> Result<Box<dyn Reference<f64> + Send + Sync>>;
+}
+
+/// A disturbance signal that can be named in a scenario file.
+#[typetag::serde(tag = "type")]
+pub trait SignalPlugin: Debug + Send + Sync {
+    /// The signal.
+    ///
+    /// # Errors
+    /// Invalid parameters.
+    fn build(&self) -> Result<BoxedSignal<f64>>;
+}
+
+/// The roles a plugin can play.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PluginKind {
+    /// [`PlantPlugin`].
+    Plant,
+    /// [`ControllerPlugin`].
+    Controller,
+    /// [`IntegratorPlugin`].
+    Integrator,
+    /// [`ReferencePlugin`].
+    Reference,
+    /// [`SignalPlugin`] (disturbances).
+    Disturbance,
+    /// Switching laws (the `switching` field of the sliding-mode controllers).
+    SwitchingLaw,
+}
+
+impl PluginKind {
+    /// Where the plugin goes in a scenario file.
+    pub fn section(self) -> &'static str {
+        match self {
+            PluginKind::Plant => "[plant]",
+            PluginKind::Controller => "[controller]",
+            PluginKind::Integrator => "[integrator]",
+            PluginKind::Reference => "[reference]",
+            PluginKind::Disturbance => "[disturbances] matched/unmatched",
+            PluginKind::SwitchingLaw => "controller.switching",
+        }
+    }
+}
+
+/// One entry of the plugin listing.
+pub struct PluginEntry {
+    /// Its role.
+    pub kind: PluginKind,
+    /// The `type` name used in files.
+    pub name: &'static str,
+    /// One line on what it is.
+    pub summary: &'static str,
+    /// An example instance, serialised exactly as a scenario file holds it.
+    pub example: fn() -> serde_json::Result<serde_json::Value>,
+}
+
+inventory::collect!(PluginEntry);
+
+/// Every registered plugin, sorted by role and name.
+pub fn plugins() -> Vec<&'static PluginEntry> {
+    let mut all: Vec<&'static PluginEntry> = inventory::iter::<PluginEntry>.into_iter().collect();
+    all.sort_by_key(|e| (e.kind, e.name));
+    all
+}
+
+/// Registers a plugin in the listing: role (`Plant`, `Controller`, `Integrator`,
+/// `Reference`, `Disturbance`), the `type` name given to `#[typetag::serde(name = …)]`,
+/// a one-line summary and an example value.
+#[macro_export]
+macro_rules! register_plugin {
+    (Plant, $name:literal, $summary:literal, $example:expr) => {
+        $crate::register_plugin!(@entry Plant, PlantPlugin, $name, $summary, $example);
+    };
+    (Controller, $name:literal, $summary:literal, $example:expr) => {
+        $crate::register_plugin!(@entry Controller, ControllerPlugin, $name, $summary, $example);
+    };
+    (Integrator, $name:literal, $summary:literal, $example:expr) => {
+        $crate::register_plugin!(@entry Integrator, IntegratorPlugin, $name, $summary, $example);
+    };
+    (Reference, $name:literal, $summary:literal, $example:expr) => {
+        $crate::register_plugin!(@entry Reference, ReferencePlugin, $name, $summary, $example);
+    };
+    (Disturbance, $name:literal, $summary:literal, $example:expr) => {
+        $crate::register_plugin!(@entry Disturbance, SignalPlugin, $name, $summary, $example);
+    };
+    (@entry $kind:ident, $trait:ident, $name:literal, $summary:literal, $example:expr) => {
+        $crate::registry::inventory::submit! {
+            $crate::registry::PluginEntry {
+                kind: $crate::registry::PluginKind::$kind,
+                name: $name,
+                summary: $summary,
+                example: || {
+                    let boxed: Box<dyn $crate::registry::$trait> = Box::new($example);
+                    $crate::registry::serde_json::to_value(&boxed)
+                },
+            }
+        }
+    };
+}

@@ -1,0 +1,709 @@
+//! Scenario files: a whole experiment — plant, controller, integrator, reference,
+//! disturbances, horizon, controller mode, actuator — as one TOML (or JSON) file.
+//!
+//! ```toml
+//! [metadata]
+//! name = "paper_sim1_ismh"
+//! description = "Simulation 1 of the paper, iSMH, gains [67]"
+//!
+//! [simulation]
+//! end = 10.0                  # start = 0, output_interval = 1e-3 by default
+//! mode = { type = "continuous" }   # or { type = "sampled", period = 1e-4 }
+//!
+//! [actuator]                  # v = τ/(k_m g_r); limit reported (and clipped if saturate)
+//! torque_constant = 0.119
+//! gear_ratio = 100.0
+//! limit = 10.0
+//! name = "voltage"
+//! symbol = "v"
+//!
+//! [plant]
+//! type = "flexible_joint"
+//! m = 1.0001
+//! k = 100.0
+//! J = 0.02
+//! g = 9.81
+//!
+//! [controller]
+//! type = "ismh_fjr"
+//! k_pc = 50.0
+//! # …
+//!
+//! [integrator]
+//! type = "rk4"
+//! step = 1e-5
+//!
+//! [reference]
+//! type = "sine"
+//! amplitude = 1.0
+//! frequency = 3.0
+//!
+//! [disturbances]
+//! matched = [{ type = "square", amplitude = 1.0, frequency = 1.0 }]
+//! unmatched = [{ type = "sine", amplitude = 1.0, frequency = 1.0 }]
+//! ```
+//!
+//! `ismh plugins` lists every `type` with its parameters.
+
+use std::path::{Path, PathBuf};
+
+use ismh::{Actuator, Condition, ControllerMode, Error, SimulationOptions};
+use serde::{Deserialize, Serialize};
+
+use crate::dynrun::{DynRun, MetricNaming};
+use crate::registry::{
+    BuiltinIntegrator, ControllerPlugin, Dims, DisturbanceBounds, IntegratorPlugin, PlantPlugin,
+    ReferencePlugin, RunSetup, SignalPlugin,
+};
+use crate::{CliError, Result};
+
+/// The most steps a fixed-step scenario may take (a guard against a step of 10⁻³⁰⁰ making
+/// a run that never ends).
+pub const MAX_FIXED_STEPS: f64 = 1e10;
+
+/// Free-form description of a scenario.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Metadata {
+    /// Short name, used for output folders and legends (default: the file name).
+    #[serde(default)]
+    pub name: String,
+    /// What the scenario is.
+    #[serde(default)]
+    pub description: String,
+    /// The paper figure it reproduces, if any.
+    #[serde(default)]
+    pub figure: Option<String>,
+    /// Free tags.
+    #[serde(default)]
+    pub tags: Vec<String>,
+}
+
+fn default_output_interval() -> f64 {
+    1e-3
+}
+fn one() -> f64 {
+    1.0
+}
+
+/// Horizon and run settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationConfig {
+    /// Start time (s).
+    #[serde(default)]
+    pub start: f64,
+    /// End time (s).
+    pub end: f64,
+    /// Spacing of the recorded trajectory (s).
+    #[serde(default = "default_output_interval")]
+    pub output_interval: f64,
+    /// Continuous or sampled controller.
+    #[serde(default)]
+    pub mode: ControllerMode<f64>,
+    /// Output weight ρ of z = (u0, ρ e) for the empirical L2 gain.
+    #[serde(default = "one")]
+    pub output_weight: f64,
+    /// Initial plant state (default zero).
+    #[serde(default)]
+    pub initial_state: Vec<f64>,
+    /// Stop the run (keeping what was simulated) when some |xᵢ| exceeds this.
+    #[serde(default)]
+    pub state_bound: Option<f64>,
+}
+
+fn command() -> String {
+    "command".into()
+}
+fn command_symbol() -> String {
+    "c".into()
+}
+
+/// The actuator between controller and plant.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorConfig {
+    /// Command per unit of plant input (give this, or `torque_constant` and
+    /// `gear_ratio`; default 1).
+    #[serde(default)]
+    pub command_per_input: Option<f64>,
+    /// Motor torque constant k_m (N·m/A): command = input/(k_m g_r).
+    #[serde(default)]
+    pub torque_constant: Option<f64>,
+    /// Gear ratio g_r.
+    #[serde(default)]
+    pub gear_ratio: Option<f64>,
+    /// The allowed |command|.
+    #[serde(default)]
+    pub limit: Option<f64>,
+    /// Clip the command at the limit.
+    #[serde(default)]
+    pub saturate: bool,
+    /// Name of the command (files, metrics), e.g. `voltage`.
+    #[serde(default = "command")]
+    pub name: String,
+    /// Its symbol in metric names, e.g. `v` gives `energy_v2`.
+    #[serde(default = "command_symbol")]
+    pub symbol: String,
+    /// Its unit, for plot labels (e.g. `V`).
+    #[serde(default)]
+    pub unit: String,
+}
+
+impl Default for ActuatorConfig {
+    fn default() -> Self {
+        ActuatorConfig {
+            command_per_input: None,
+            torque_constant: None,
+            gear_ratio: None,
+            limit: None,
+            saturate: false,
+            name: command(),
+            symbol: command_symbol(),
+            unit: String::new(),
+        }
+    }
+}
+
+impl ActuatorConfig {
+    /// The core actuator these settings describe.
+    ///
+    /// # Errors
+    /// Both forms given, a motor form with one half missing, or invalid numbers.
+    pub fn actuator(&self) -> ismh::Result<Actuator<f64>> {
+        let gain = match (
+            self.command_per_input,
+            self.torque_constant,
+            self.gear_ratio,
+        ) {
+            (Some(c), None, None) => c,
+            (None, None, None) => 1.0,
+            (None, Some(km), Some(gr)) => {
+                ismh::error::require_positive("actuator.torque_constant", km)?;
+                ismh::error::require_positive("actuator.gear_ratio", gr)?;
+                1.0 / (km * gr)
+            }
+            (Some(_), _, _) => {
+                return Err(Error::Config(
+                    "actuator: give either command_per_input or torque_constant and \
+                     gear_ratio, not both"
+                        .into(),
+                ))
+            }
+            _ => {
+                return Err(Error::Config(
+                    "actuator: torque_constant and gear_ratio go together; give both".into(),
+                ))
+            }
+        };
+        let a = Actuator {
+            command_per_input: gain,
+            limit: self.limit,
+            saturate: self.saturate,
+        };
+        a.validate()?;
+        Ok(a)
+    }
+}
+
+/// Disturbance signals, one per channel (empty for zero).
+#[derive(Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Disturbances {
+    /// Matched disturbances w_m, one per input.
+    #[serde(default)]
+    pub matched: Vec<Box<dyn SignalPlugin>>,
+    /// Unmatched disturbances w_u, one per unmatched channel.
+    #[serde(default)]
+    pub unmatched: Vec<Box<dyn SignalPlugin>>,
+}
+
+/// A whole experiment.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Description.
+    #[serde(default)]
+    pub metadata: Metadata,
+    /// Horizon and run settings.
+    pub simulation: SimulationConfig,
+    /// The actuator (default: unit gain, no limit).
+    #[serde(default)]
+    pub actuator: ActuatorConfig,
+    /// The plant.
+    pub plant: Box<dyn PlantPlugin>,
+    /// The controller.
+    pub controller: Box<dyn ControllerPlugin>,
+    /// The integrator.
+    pub integrator: Box<dyn IntegratorPlugin>,
+    /// The reference, for tracking controllers.
+    #[serde(default)]
+    pub reference: Option<Box<dyn ReferencePlugin>>,
+    /// Disturbances.
+    #[serde(default)]
+    pub disturbances: Disturbances,
+}
+
+/// What `check` found: dimensions and gain conditions.
+#[derive(Clone, Debug, Serialize)]
+pub struct CheckReport {
+    /// Plant dimensions.
+    pub dims: Dims,
+    /// Disturbance bounds used for the conditions.
+    pub bounds: DisturbanceBounds,
+    /// The controller's gain conditions (reported, not enforced).
+    pub conditions: Vec<Condition>,
+}
+
+/// File formats for scenarios.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// TOML (primary).
+    Toml,
+    /// JSON (same schema).
+    Json,
+}
+
+impl Format {
+    /// The format of a path, by extension.
+    ///
+    /// # Errors
+    /// [`CliError::Usage`] for other extensions.
+    pub fn of(path: &Path) -> Result<Format> {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("toml") => Ok(Format::Toml),
+            Some("json") => Ok(Format::Json),
+            _ => Err(CliError::Usage(format!(
+                "{}: scenario files end in .toml or .json",
+                path.display()
+            ))),
+        }
+    }
+}
+
+impl Scenario {
+    /// Parses scenario text; `path` is for messages.
+    ///
+    /// # Errors
+    /// [`CliError::Parse`] with the parser's line and column.
+    pub fn parse(text: &str, format: Format, path: &Path) -> Result<Scenario> {
+        let parsed = match format {
+            Format::Toml => toml::from_str::<Scenario>(text).map_err(|e| e.to_string()),
+            Format::Json => serde_json::from_str::<Scenario>(text).map_err(|e| e.to_string()),
+        };
+        let mut scenario = parsed.map_err(|message| {
+            let mut message = message.trim_end().to_string();
+            if let Some(hint) = diagnose_types(text, format) {
+                message.push('\n');
+                message.push_str(&hint);
+            }
+            CliError::Parse {
+                path: path.to_path_buf(),
+                message,
+            }
+        })?;
+        if scenario.metadata.name.is_empty() {
+            scenario.metadata.name = path
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("scenario")
+                .to_string();
+        }
+        Ok(scenario)
+    }
+
+    /// Parses TOML scenario text after setting dotted keys (`controller.hinf_from`,
+    /// `simulation.end`, …) to new values — how variants of a scenario are made.
+    ///
+    /// # Errors
+    /// [`CliError::Parse`] for bad text or a key whose parent is not a table.
+    pub fn parse_toml_with(
+        text: &str,
+        path: &Path,
+        overrides: &[(&str, toml::Value)],
+    ) -> Result<Scenario> {
+        let parse_error = |message: String| CliError::Parse {
+            path: path.to_path_buf(),
+            message,
+        };
+        let mut table: toml::Table =
+            toml::from_str(text).map_err(|e| parse_error(e.to_string()))?;
+        for (key, value) in overrides {
+            set_dotted(&mut table, key, value.clone()).map_err(parse_error)?;
+        }
+        let text = toml::to_string(&table).map_err(|e| parse_error(e.to_string()))?;
+        Scenario::parse(&text, Format::Toml, path)
+    }
+
+    /// Reads and parses a scenario file (`.toml` or `.json`).
+    ///
+    /// # Errors
+    /// Unreadable file, text that is not UTF-8, syntax or schema errors.
+    pub fn load(path: &Path) -> Result<Scenario> {
+        let format = Format::of(path)?;
+        let bytes = std::fs::read(path).map_err(|source| CliError::Io {
+            action: "cannot read scenario",
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| CliError::Parse {
+            path: path.to_path_buf(),
+            message: format!(
+                "not UTF-8 text (invalid byte at offset {}); save the file as UTF-8",
+                e.utf8_error().valid_up_to()
+            ),
+        })?;
+        Scenario::parse(&text, format, path)
+    }
+
+    /// The scenario as TOML text.
+    ///
+    /// # Errors
+    /// Values TOML cannot hold.
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string_pretty(self).map_err(|e| CliError::Encode {
+            what: "TOML".into(),
+            message: e.to_string(),
+        })
+    }
+
+    /// The run settings of the core simulator.
+    ///
+    /// # Errors
+    /// Invalid actuator settings.
+    pub fn options(&self) -> ismh::Result<SimulationOptions<f64>> {
+        let s = &self.simulation;
+        Ok(SimulationOptions {
+            start: s.start,
+            end: s.end,
+            output_interval: s.output_interval,
+            mode: s.mode,
+            actuator: self.actuator.actuator()?,
+            command_name: self.actuator.name.clone(),
+            output_weight: s.output_weight,
+            state_bound: s.state_bound,
+        })
+    }
+
+    /// Disturbance bounds W_m, W_u of the scenario's signals.
+    ///
+    /// # Errors
+    /// A signal with invalid parameters.
+    pub fn bounds(&self) -> ismh::Result<DisturbanceBounds> {
+        let bound = |signals: &[Box<dyn SignalPlugin>]| -> ismh::Result<f64> {
+            let built = signals
+                .iter()
+                .map(|s| s.build())
+                .collect::<ismh::Result<Vec<_>>>()?;
+            Ok(built.iter().fold(0.0, |b, s| b.max(s.bound())))
+        };
+        Ok(DisturbanceBounds {
+            matched: bound(&self.disturbances.matched)?,
+            unmatched: bound(&self.disturbances.unmatched)?,
+        })
+    }
+
+    /// Validates everything without running: settings, parameter ranges, dimensions,
+    /// disturbance counts, and the controller's gain conditions.
+    ///
+    /// # Errors
+    /// The first problem, naming the parameter.
+    pub fn check(&self) -> ismh::Result<CheckReport> {
+        let options = self.options()?;
+        options.validate()?;
+        self.plant.validate()?;
+        self.controller.validate()?;
+        self.integrator.validate()?;
+        let fixed_step = match self.integrator.builtin() {
+            BuiltinIntegrator::Euler(i) => Some(i.step),
+            BuiltinIntegrator::Rk4(i) => Some(i.step),
+            BuiltinIntegrator::Dp5(i) => Some(i.step),
+            BuiltinIntegrator::Dopri5(_) => None,
+        };
+        if let Some(step) = fixed_step {
+            let steps = (options.end - options.start) / step;
+            if steps > MAX_FIXED_STEPS {
+                return Err(Error::invalid(
+                    "integrator.step",
+                    step,
+                    format!(
+                        "large enough for at most {MAX_FIXED_STEPS:e} steps over the run \
+                         ({steps:.3e} requested): raise it or shorten the run"
+                    ),
+                ));
+            }
+        }
+        let dims = self.plant.dims();
+        let wanted = self.controller.dims();
+        if dims != wanted {
+            return Err(Error::Config(format!(
+                "plant `{}` has {dims}, but controller `{}` is designed for {wanted}",
+                self.plant.typetag_name(),
+                self.controller.typetag_name()
+            )));
+        }
+        for (what, signals, expected) in [
+            (
+                "disturbances.matched",
+                &self.disturbances.matched,
+                dims.inputs,
+            ),
+            (
+                "disturbances.unmatched",
+                &self.disturbances.unmatched,
+                dims.unmatched,
+            ),
+        ] {
+            if !signals.is_empty() && signals.len() != expected {
+                return Err(Error::DimensionMismatch {
+                    what: format!("{what} (one signal per channel, or none for zero)"),
+                    expected,
+                    found: signals.len(),
+                });
+            }
+            for (i, s) in signals.iter().enumerate() {
+                s.build()?.validate(&format!("{what}[{i}]"))?;
+            }
+        }
+        let x0 = &self.simulation.initial_state;
+        if !x0.is_empty() && x0.len() != dims.states {
+            return Err(Error::DimensionMismatch {
+                what: "simulation.initial_state".into(),
+                expected: dims.states,
+                found: x0.len(),
+            });
+        }
+        for (i, v) in x0.iter().enumerate() {
+            ismh::error::require_finite(&format!("simulation.initial_state[{i}]"), *v)?;
+        }
+        match (&self.reference, self.controller.needs_reference()) {
+            (Some(r), _) => {
+                r.build()?;
+            }
+            (None, true) => {
+                return Err(Error::Config(format!(
+                    "controller `{}` tracks a reference: add a [reference] table",
+                    self.controller.typetag_name()
+                )))
+            }
+            (None, false) => {}
+        }
+        let bounds = self.bounds()?;
+        let conditions = self.controller.conditions(bounds)?;
+        Ok(CheckReport {
+            dims,
+            bounds,
+            conditions,
+        })
+    }
+
+    /// Checks, then runs the scenario. A run-time failure (divergence, step-size
+    /// underflow) is kept in the returned run's `failure` with the partial trajectory.
+    ///
+    /// # Errors
+    /// Anything [`Scenario::check`] rejects.
+    pub fn run(&self, progress: Option<crate::registry::Progress>) -> ismh::Result<DynRun> {
+        self.check()?;
+        let plant = self.plant.build()?;
+        let setup = RunSetup {
+            reference: self.reference.as_deref(),
+            matched: &self.disturbances.matched,
+            unmatched: &self.disturbances.unmatched,
+            integrator: self.integrator.as_ref(),
+            options: self.options()?,
+            initial_state: &self.simulation.initial_state,
+            naming: {
+                let (error_units, sliding_unit) = self.controller.units();
+                MetricNaming {
+                    errors: Vec::new(),
+                    command: self.actuator.name.clone(),
+                    symbol: self.actuator.symbol.clone(),
+                    limit: self.actuator.limit,
+                    error_units,
+                    sliding_unit,
+                    command_unit: self.actuator.unit.clone(),
+                }
+            },
+            progress,
+        };
+        self.controller.simulate(plant, setup)
+    }
+}
+
+fn kind_of(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "nothing",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "a list",
+        serde_json::Value::Object(_) => "a table",
+    }
+}
+
+/// Names the fields whose value has the wrong kind, by comparing each plugin table with
+/// the registered example of its `type` (serde reports the type error without the field
+/// name once a plugin's table has been buffered).
+fn diagnose_types(text: &str, format: Format) -> Option<String> {
+    use crate::registry::{plugins, PluginKind};
+    let doc: serde_json::Value = match format {
+        Format::Toml => serde_json::to_value(toml::from_str::<toml::Table>(text).ok()?).ok()?,
+        Format::Json => serde_json::from_str(text).ok()?,
+    };
+    let mut sections: Vec<(String, PluginKind, &serde_json::Value)> = Vec::new();
+    for (key, kind) in [
+        ("plant", PluginKind::Plant),
+        ("controller", PluginKind::Controller),
+        ("integrator", PluginKind::Integrator),
+        ("reference", PluginKind::Reference),
+    ] {
+        if let Some(v) = doc.get(key) {
+            sections.push((key.to_string(), kind, v));
+        }
+    }
+    for channel in ["matched", "unmatched"] {
+        if let Some(serde_json::Value::Array(items)) =
+            doc.get("disturbances").and_then(|d| d.get(channel))
+        {
+            for (i, v) in items.iter().enumerate() {
+                sections.push((
+                    format!("disturbances.{channel}[{i}]"),
+                    PluginKind::Disturbance,
+                    v,
+                ));
+            }
+        }
+    }
+    let mut hints = Vec::new();
+    for (section, kind, table) in sections {
+        let Some(name) = table.get("type").and_then(|t| t.as_str()) else {
+            continue;
+        };
+        let Some(entry) = plugins()
+            .into_iter()
+            .find(|e| e.kind == kind && e.name == name)
+        else {
+            continue;
+        };
+        let (Ok(example), Some(fields)) = ((entry.example)(), table.as_object()) else {
+            continue;
+        };
+        for (field, value) in fields {
+            let Some(expected) = example.get(field) else {
+                continue;
+            };
+            let (want, got) = (kind_of(expected), kind_of(value));
+            if want != got && !expected.is_null() {
+                hints.push(format!(
+                    "field `{section}.{field}` must be {want} (for example {expected}), but is {got}"
+                ));
+            }
+        }
+    }
+    (!hints.is_empty()).then(|| hints.join("\n"))
+}
+
+/// Sets `a.b.c = value` in a TOML table, creating intermediate tables; a numeric part
+/// indexes a list (`disturbances.unmatched.0.amplitude`).
+///
+/// # Errors
+/// A message when a part names into a value that is neither table nor list, or an index
+/// is past the end of a list.
+pub fn set_dotted(
+    table: &mut toml::Table,
+    key: &str,
+    value: toml::Value,
+) -> std::result::Result<(), String> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(format!("cannot set `{key}`: empty part in the key"));
+    }
+    let (last, init) = parts
+        .split_last()
+        .ok_or_else(|| format!("cannot set `{key}`: empty key"))?;
+    fn child<'a>(
+        v: &'a mut toml::Value,
+        part: &str,
+        key: &str,
+    ) -> std::result::Result<&'a mut toml::Value, String> {
+        match v {
+            toml::Value::Table(t) => Ok(t
+                .entry(part.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))),
+            toml::Value::Array(a) => {
+                let i: usize = part.parse().map_err(|_| {
+                    format!("cannot set `{key}`: `{part}` indexes a list, use a number")
+                })?;
+                let n = a.len();
+                a.get_mut(i).ok_or_else(|| {
+                    format!("cannot set `{key}`: index {i} is past the end of a list of {n}")
+                })
+            }
+            _ => Err(format!(
+                "cannot set `{key}`: `{part}` is inside a value that is not a table"
+            )),
+        }
+    }
+    let mut root = toml::Value::Table(std::mem::take(table));
+    let result = (|| {
+        let mut node = &mut root;
+        for part in init {
+            node = child(node, part, key)?;
+        }
+        match node {
+            toml::Value::Table(t) => {
+                t.insert(last.to_string(), value);
+                Ok(())
+            }
+            toml::Value::Array(a) => {
+                let i: usize = last.parse().map_err(|_| {
+                    format!("cannot set `{key}`: `{last}` indexes a list, use a number")
+                })?;
+                let n = a.len();
+                let slot = a.get_mut(i).ok_or_else(|| {
+                    format!("cannot set `{key}`: index {i} is past the end of a list of {n}")
+                })?;
+                *slot = value;
+                Ok(())
+            }
+            _ => Err(format!("cannot set `{key}`: its parent is not a table")),
+        }
+    })();
+    if let toml::Value::Table(t) = root {
+        *table = t;
+    }
+    result
+}
+
+/// A scenario with the file it came from.
+#[derive(Debug)]
+pub struct LoadedScenario {
+    /// The file.
+    pub path: PathBuf,
+    /// The scenario.
+    pub scenario: Scenario,
+    /// What `check` found.
+    pub report: CheckReport,
+}
+
+/// Loads and checks every file before anything runs or is written.
+///
+/// # Errors
+/// The first file that does not load or check, naming the file.
+pub fn load_all(paths: &[PathBuf]) -> Result<Vec<LoadedScenario>> {
+    paths
+        .iter()
+        .map(|path| {
+            let scenario = Scenario::load(path)?;
+            let report = scenario.check().map_err(|source| CliError::Scenario {
+                path: path.clone(),
+                source,
+            })?;
+            Ok(LoadedScenario {
+                path: path.clone(),
+                scenario,
+                report,
+            })
+        })
+        .collect()
+}

@@ -1,4 +1,0 @@
-//! The `ismh` command line: `ismh --help`.
-fn main() -> std::process::ExitCode {
-    ismh_cli::cli::main()
-}
