@@ -23,8 +23,9 @@ use criterion::{criterion_main, BenchmarkId, Criterion};
 use ismh::ControllerMode;
 use ismh_integrators::{Dopri5, Rk4};
 use ismh_suite::paper::study::{
-    paper_matched, paper_unmatched, simulate_fjr, IntegratorChoice, PaperSimulation, RunSettings,
+    paper_matched, paper_unmatched, simulate_fjr, PaperSimulation, RunSettings,
 };
+use ismh_suite::scenario::integrator::IntegratorSpec;
 use ismh_suite::scenario::scenario::Scenario;
 
 const STEP: f64 = 1e-5;
@@ -50,7 +51,7 @@ fn file_run(name: &str, horizon: f64) -> ismh_suite::scenario::dynrun::DynRun {
 fn settings(horizon: f64) -> RunSettings {
     RunSettings {
         horizon,
-        integrator: IntegratorChoice::Rk4 { step: STEP },
+        integrator: IntegratorSpec::Rk4(ismh_suite::integrators::Rk4 { step: STEP }),
         ..RunSettings::default()
     }
 }

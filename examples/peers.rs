@@ -46,8 +46,9 @@ use ismh_controllers::{IsmhFjr, IsmhFjrParams};
 use ismh_integrators::{Dopri5, Rk4};
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
 use ismh_suite::paper::study::{
-    paper_matched, paper_unmatched, simulate_fjr, IntegratorChoice, PaperSimulation, RunSettings,
+    paper_matched, paper_unmatched, simulate_fjr, PaperSimulation, RunSettings,
 };
+use ismh_suite::scenario::integrator::IntegratorSpec;
 use ismh_suite::scenario::scenario::Scenario;
 use nalgebra::{SVector, Vector1, Vector4};
 use ode_solvers::{OutputType, System};
@@ -758,7 +759,7 @@ fn paper_fn_run(horizon: f64) -> Result<ismh_suite::paper::study::FjrRun, Error>
     let sim = PaperSimulation::One;
     let settings = RunSettings {
         horizon,
-        integrator: IntegratorChoice::Rk4 { step: STEP },
+        integrator: IntegratorSpec::Rk4(ismh_suite::integrators::Rk4 { step: STEP }),
         ..RunSettings::default()
     };
     Ok(simulate_fjr(

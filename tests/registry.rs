@@ -3,8 +3,7 @@
 
 use ismh::SwitchingFunction;
 use ismh_suite::scenario::registry::{
-    plugins, ControllerPlugin, IntegratorPlugin, PlantPlugin, PluginKind, ReferencePlugin,
-    SignalPlugin,
+    plugins, ControllerPlugin, PlantPlugin, PluginKind, ReferencePlugin, SignalPlugin,
 };
 use serde_json::Value;
 
@@ -72,7 +71,9 @@ fn every_plugin_round_trips_through_its_trait_object() {
         let back = match entry.kind {
             PluginKind::Plant => round_trip::<Box<dyn PlantPlugin>>(&example),
             PluginKind::Controller => round_trip::<Box<dyn ControllerPlugin>>(&example),
-            PluginKind::Integrator => round_trip::<Box<dyn IntegratorPlugin>>(&example),
+            PluginKind::Integrator => {
+                round_trip::<ismh_suite::scenario::integrator::IntegratorSpec>(&example)
+            }
             PluginKind::Reference => round_trip::<Box<dyn ReferencePlugin>>(&example),
             PluginKind::Disturbance => round_trip::<Box<dyn SignalPlugin>>(&example),
             PluginKind::SwitchingLaw => round_trip::<SwitchingFunction<f64>>(&example),
@@ -116,4 +117,45 @@ fn unknown_plugin_names_list_the_known_ones() {
         err.contains("fjr") && err.contains("flexible_joint"),
         "{err}"
     );
+}
+
+/// A controller declares the plant family it was designed for: the cart–pole design on
+/// the flexible-joint robot (same dimensions, other equations) is refused before it runs,
+/// while a plant of the family with other parameters — the varying-stiffness robot under
+/// the paper's iSMH, a nominal design against a perturbed plant — is accepted.
+#[test]
+fn controllers_refuse_plants_of_another_family() {
+    use ismh_suite::scenario::scenario::{Format, Scenario};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let read = |name: &str| std::fs::read_to_string(root.join("scenarios").join(name)).unwrap();
+    let fjr_plant =
+        "[plant]\ntype = \"flexible_joint\"\nm = 1.0001\nk = 100.0\nJ = 0.02\ng = 9.81\n";
+
+    let cart_pole = read("cart_pole_ismh.toml");
+    let start = cart_pole.find("[plant]").unwrap();
+    let end = start + cart_pole[start..].find("\n[").unwrap() + 1;
+    let mixed = format!("{}{fjr_plant}{}", &cart_pole[..start], &cart_pole[end..]);
+    let path = std::path::Path::new("mixed.toml");
+    let err = Scenario::parse(&mixed, Format::Toml, path)
+        .unwrap()
+        .check()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("`cart_pole` family"), "{err}");
+    assert!(err.contains("`flexible_joint` family"), "{err}");
+
+    let ismh = read("paper_sim1_ismh.toml");
+    let varying = read("fjr_varying_stiffness.toml");
+    let plant_of = |text: &str| {
+        let start = text.find("[plant]").unwrap();
+        let end = start + text[start..].find("\n[").unwrap() + 1;
+        (start, end, text[start..end].to_string())
+    };
+    let (start, end, _) = plant_of(&ismh);
+    let (_, _, varying_plant) = plant_of(&varying);
+    let perturbed = format!("{}{varying_plant}{}", &ismh[..start], &ismh[end..]);
+    Scenario::parse(&perturbed, Format::Toml, path)
+        .unwrap()
+        .check()
+        .unwrap();
 }

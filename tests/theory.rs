@@ -8,15 +8,16 @@ use ismh::{
 };
 use ismh_controllers::{CaoXuFjrParams, DerivativeModel, IsmhFjrParams};
 use ismh_suite::paper::study::{
-    paper_matched, paper_unmatched, simulate_fjr, IntegratorChoice, PaperSimulation, RunSettings,
+    paper_matched, paper_unmatched, simulate_fjr, PaperSimulation, RunSettings,
 };
+use ismh_suite::scenario::integrator::IntegratorSpec;
 use nalgebra::{Matrix4, RowVector4, SVector, Vector4};
 
 fn settings(horizon: f64, step: f64, output: f64) -> RunSettings {
     RunSettings {
         horizon,
         output_interval: output,
-        integrator: IntegratorChoice::Rk4 { step },
+        integrator: IntegratorSpec::Rk4(ismh_suite::integrators::Rk4 { step }),
         derivatives: DerivativeModel::Exact,
         ..RunSettings::default()
     }

@@ -21,7 +21,7 @@ use ismh_output::files::{
 use ismh_output::progress::run_loaded;
 use ismh_scenario::registry::plugins;
 use ismh_scenario::scenario::{load_all, LoadedScenario};
-use ismh_scenario::{CliError, Result};
+use ismh_scenario::{CliError, IoAction, Result};
 
 /// `println!` that ignores a closed stdout (e.g. `ismh plugins | head`) instead of
 /// panicking.
@@ -318,7 +318,7 @@ fn certify_command(
     let loaded = load_all(files)?;
     let mut certificates = Vec::new();
     for l in &loaded {
-        let simulates = options.simulate && l.scenario.controller.typetag_name() == "ismh_fjr";
+        let simulates = ismh_paper::certify::simulates(l, options);
         if !quiet && !json_out && simulates {
             eprintln!("certifying {} (simulating)", l.path.display());
         }
@@ -407,11 +407,7 @@ fn run_command(
             out.join("comparison.md"),
             format!("# Comparison\n\n{table}"),
         )
-        .map_err(|source| CliError::Io {
-            action: "cannot write",
-            path: out.join("comparison.md"),
-            source,
-        })?;
+        .map_err(CliError::io(IoAction::Write, out.join("comparison.md")))?;
         let doc: Map<String, Value> = columns
             .iter()
             .map(|(n, m)| (n.clone(), Value::Object(m.clone())))

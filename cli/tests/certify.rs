@@ -442,5 +442,5 @@ unmatched = [{ type = "band_limited_noise", amplitude = 2.0, cutoff = 20.0, seed
         .to_string();
     assert!(err.contains("cutoff"), "{err}");
     // ismh_params sees no iSMH controller here.
-    assert!(ismh_params(&scenario).unwrap().is_none());
+    assert!(ismh_params(&scenario).is_none());
 }

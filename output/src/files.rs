@@ -13,24 +13,16 @@ use serde_json::json;
 use crate::figures::write_overview;
 use ismh_scenario::dynrun::DynRun;
 use ismh_scenario::scenario::LoadedScenario;
-use ismh_scenario::{CliError, Result};
+use ismh_scenario::{CliError, IoAction, Result};
 
 /// Creates the output folder and proves it writable, before any run starts.
 ///
 /// # Errors
 /// [`CliError::Io`] naming the folder.
 pub fn prepare_output_dir(dir: &Path) -> Result<()> {
-    fs::create_dir_all(dir).map_err(|source| CliError::Io {
-        action: "cannot create output folder",
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    fs::create_dir_all(dir).map_err(CliError::io(IoAction::CreateFolder, dir))?;
     let probe = dir.join(".ismh-write-check");
-    fs::write(&probe, b"").map_err(|source| CliError::Io {
-        action: "cannot create files in output folder",
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    fs::write(&probe, b"").map_err(CliError::io(IoAction::CreateFiles, dir))?;
     let _ = fs::remove_file(probe);
     Ok(())
 }
@@ -42,20 +34,7 @@ pub fn prepare_output_dir(dir: &Path) -> Result<()> {
 pub fn create(path: PathBuf) -> Result<BufWriter<fs::File>> {
     fs::File::create(&path)
         .map(BufWriter::new)
-        .map_err(|source| CliError::Io {
-            action: "cannot write",
-            path,
-            source,
-        })
-}
-
-/// Maps an I/O error to [`CliError::Io`] naming the file.
-pub fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> CliError + '_ {
-    move |source| CliError::Io {
-        action: "cannot write",
-        path: path.to_path_buf(),
-        source,
-    }
+        .map_err(CliError::io(IoAction::Write, path))
 }
 
 fn fmt_number(v: &Value) -> String {
@@ -146,11 +125,7 @@ pub fn write_json(path: &Path, value: &Value) -> Result<()> {
         what: path.display().to_string(),
         message: e.to_string(),
     })?;
-    std::fs::write(path, text + "\n").map_err(|source| CliError::Io {
-        action: "cannot write",
-        path: path.to_path_buf(),
-        source,
-    })
+    std::fs::write(path, text + "\n").map_err(CliError::io(IoAction::Write, path))
 }
 
 /// Writes a run's files into `dir`: `trajectory.csv`, `metrics.json` (with the failure,
@@ -167,19 +142,11 @@ pub fn write_run(
     prepare_output_dir(dir)?;
     let mut files = Vec::new();
     let csv = dir.join("trajectory.csv");
-    let file = std::fs::File::create(&csv).map_err(|source| CliError::Io {
-        action: "cannot write",
-        path: csv.clone(),
-        source,
-    })?;
+    let file = std::fs::File::create(&csv).map_err(CliError::io(IoAction::Write, &csv))?;
     let mut w = std::io::BufWriter::new(file);
     run.write_csv(&mut w)
         .and_then(|_| std::io::Write::flush(&mut w))
-        .map_err(|source| CliError::Io {
-            action: "cannot write",
-            path: csv.clone(),
-            source,
-        })?;
+        .map_err(CliError::io(IoAction::Write, &csv))?;
     files.push(csv);
     let mut metrics = run.metrics_map();
     if let Some(f) = &run.failure {

@@ -59,11 +59,11 @@ use ismh_controllers::certificate::{
     infimum_gamma_over_rho, smallest_gamma, CertificateTest, FjrCertificate, GammaSearch,
 };
 use ismh_controllers::{DerivativeModel, IsmhFjrParams};
-use ismh_plants::FjrParameters;
+use ismh_plants::FlexibleJointRobot;
 use serde::Serialize;
 
 use ismh_scenario::dynrun::DynRun;
-use ismh_scenario::registry::DisturbanceBounds;
+use ismh_scenario::registry::{downcast_controller, downcast_plant, DisturbanceBounds};
 use ismh_scenario::scenario::{LoadedScenario, Scenario};
 use ismh_scenario::{CliError, Result};
 
@@ -391,23 +391,14 @@ pub struct ScenarioCertificate {
 }
 
 /// The iSMH parameters of a scenario, or `None` for another controller.
-///
-/// # Errors
-/// A controller that does not serialise (never for the built-in ones).
-pub fn ismh_params(scenario: &Scenario) -> Result<Option<IsmhFjrParams<f64>>> {
-    if scenario.controller.typetag_name() != "ismh_fjr" {
-        return Ok(None);
-    }
-    let encode = |e: serde_json::Error| {
-        CliError::Usage(format!(
-            "cannot read the ismh_fjr controller parameters: {e}"
-        ))
-    };
-    let mut value = serde_json::to_value(&scenario.controller).map_err(encode)?;
-    if let Some(map) = value.as_object_mut() {
-        map.remove("type");
-    }
-    serde_json::from_value(value).map(Some).map_err(encode)
+pub fn ismh_params(scenario: &Scenario) -> Option<&IsmhFjrParams<f64>> {
+    downcast_controller::<IsmhFjrParams<f64>>(scenario.controller.as_ref())
+}
+
+/// Whether [`certify`] with these options simulates this scenario (it does for the
+/// controllers whose H∞ certificate it knows, unless told not to).
+pub fn simulates(loaded: &LoadedScenario, options: &CertifyOptions) -> bool {
+    options.simulate && ismh_params(&loaded.scenario).is_some()
 }
 
 fn poles_summary(sys: &StateSpace) -> Result<(f64, f64)> {
@@ -888,7 +879,7 @@ pub fn certify(loaded: &LoadedScenario, options: &CertifyOptions) -> Result<Scen
             violated.join("; ")
         ));
     }
-    let params = ismh_params(scenario)?;
+    let params = ismh_params(scenario);
     let hinf = match params {
         None => {
             findings.push(format!(
@@ -906,7 +897,7 @@ pub fn certify(loaded: &LoadedScenario, options: &CertifyOptions) -> Result<Scen
                     loaded.path.display()
                 )));
             }
-            Some(hinf_report(loaded, &params, rho, options, &mut findings)?)
+            Some(hinf_report(loaded, params, rho, options, &mut findings)?)
         }
     };
     Ok(ScenarioCertificate {
@@ -930,18 +921,14 @@ fn hinf_report(
     let point = FjrCertificate::evaluate(params, rho, options.epsilon)?;
     // The analysis uses the controller's model; say so when the plant differs.
     let scenario = &loaded.scenario;
-    if scenario.plant.typetag_name() != "flexible_joint" {
-        findings.push(format!(
+    match downcast_plant::<FlexibleJointRobot<f64>>(scenario.plant.as_ref()) {
+        None => findings.push(format!(
             "The plant is `{}`, not the flexible-joint robot the certificate is derived for: \
              the analysis describes the controller's model only.",
             scenario.plant.typetag_name()
-        ));
-    } else if let Ok(mut plant) = serde_json::to_value(&scenario.plant) {
-        if let Some(map) = plant.as_object_mut() {
-            map.remove("type");
-        }
-        if let Ok(plant) = serde_json::from_value::<FjrParameters<f64>>(plant) {
-            if plant != params.model {
+        )),
+        Some(FlexibleJointRobot { params: plant }) => {
+            if *plant != params.model {
                 findings.push(format!(
                     "The plant (m = {}, k = {}, J = {}, g = {}) differs from the controller's \
                      model (m = {}, k = {}, J = {}, g = {}): the certificate and the true gains \

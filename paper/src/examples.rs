@@ -4,27 +4,37 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, ValueEnum};
+use clap::Parser;
 use ismh::ControllerMode;
 use ismh_controllers::DerivativeModel;
 
 use crate::study::{metrics_table, write_runs};
-use crate::study::{
-    run_figure7, run_simulation, IntegratorChoice, PaperRun, PaperSimulation, RunSettings,
-};
+use crate::study::{run_figure7, run_simulation, PaperRun, PaperSimulation, RunSettings};
 use ismh_output::files::conditions_text;
 use ismh_output::files::prepare_output_dir;
+use ismh_scenario::integrator::IntegratorSpec;
+use ismh_scenario::registry::{plugins, PluginKind};
 use ismh_scenario::{CliError, Result};
 
-/// Integrators selectable from the command line.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum IntegratorName {
-    /// Explicit Euler, fixed step.
-    Euler,
-    /// Classical RK4, fixed step (default).
-    Rk4,
-    /// Dormand–Prince 5(4), adaptive.
-    Dopri5,
+/// The `type` names of the integrators a scenario file can name.
+fn integrator_names() -> Vec<&'static str> {
+    plugins()
+        .into_iter()
+        .filter(|p| p.kind == PluginKind::Integrator)
+        .map(|p| p.name)
+        .collect()
+}
+
+fn parse_integrator(name: &str) -> std::result::Result<String, String> {
+    let names = integrator_names();
+    if names.contains(&name) {
+        Ok(name.to_string())
+    } else {
+        Err(format!(
+            "unknown integrator `{name}`; one of {}",
+            names.join(", ")
+        ))
+    }
 }
 
 /// Options of the paper examples.
@@ -34,10 +44,10 @@ pub struct ExampleArgs {
     /// Output folder (default: `out/<example>/`).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Integrator.
-    #[arg(long, value_enum, default_value_t = IntegratorName::Rk4)]
-    pub integrator: IntegratorName,
-    /// Fixed step size for euler/rk4 (s).
+    /// Integrator: a scenario file's `[integrator] type` (euler, rk4, dp5, dopri5).
+    #[arg(long, default_value = "rk4", value_parser = parse_integrator)]
+    pub integrator: String,
+    /// Fixed step size of a fixed-step integrator (s).
     #[arg(long, default_value_t = 1e-5)]
     pub step: f64,
     /// Relative tolerance for dopri5.
@@ -70,20 +80,48 @@ pub struct ExampleArgs {
 }
 
 impl ExampleArgs {
+    /// The integrator these options describe: the listed example of the chosen type
+    /// with every setting it has (`step`, `rtol`, `atol`, `max_step`) taken from the
+    /// options, and no limit on the number of steps (an example runs to its end).
+    ///
+    /// # Errors
+    /// [`CliError::Usage`] for an integrator that is not listed or settings it rejects.
+    pub fn integrator(&self) -> Result<IntegratorSpec> {
+        let entry = plugins()
+            .into_iter()
+            .find(|p| p.kind == PluginKind::Integrator && p.name == self.integrator)
+            .ok_or_else(|| CliError::Usage(format!("unknown integrator `{}`", self.integrator)))?;
+        let mut value = (entry.example)().map_err(|e| CliError::Encode {
+            what: format!("integrator `{}`", self.integrator),
+            message: e.to_string(),
+        })?;
+        if let Some(map) = value.as_object_mut() {
+            let options = [
+                ("step", serde_json::json!(self.step)),
+                ("rtol", serde_json::json!(self.rtol)),
+                ("atol", serde_json::json!(self.atol)),
+                ("max_step", serde_json::json!(self.max_step)),
+                ("max_steps", serde_json::json!(u64::MAX / 4)),
+            ];
+            for (key, v) in options {
+                if let Some(slot) = map.get_mut(key) {
+                    *slot = v;
+                }
+            }
+        }
+        serde_json::from_value(value)
+            .map_err(|e| CliError::Usage(format!("--integrator {}: {e}", self.integrator)))
+    }
+
     /// The run settings these options describe; `default_horizon` when none is given.
-    pub fn settings(&self, default_horizon: f64) -> RunSettings {
-        RunSettings {
+    ///
+    /// # Errors
+    /// Integrator settings that do not form an integrator ([`ExampleArgs::integrator`]).
+    pub fn settings(&self, default_horizon: f64) -> Result<RunSettings> {
+        Ok(RunSettings {
             horizon: self.horizon.unwrap_or(default_horizon),
             output_interval: self.output_interval,
-            integrator: match self.integrator {
-                IntegratorName::Euler => IntegratorChoice::Euler { step: self.step },
-                IntegratorName::Rk4 => IntegratorChoice::Rk4 { step: self.step },
-                IntegratorName::Dopri5 => IntegratorChoice::Dopri5 {
-                    rtol: self.rtol,
-                    atol: self.atol,
-                    max_step: self.max_step,
-                },
-            },
+            integrator: self.integrator()?,
             mode: match self.sampled {
                 Some(period) => ControllerMode::Sampled { period },
                 None => ControllerMode::Continuous,
@@ -95,7 +133,7 @@ impl ExampleArgs {
             },
             saturate: self.saturate,
             output_weight: self.rho,
-        }
+        })
     }
 }
 
@@ -131,7 +169,7 @@ pub fn run_example(example: PaperExample, args: &ExampleArgs) -> Result<Vec<Pape
     } else {
         10.0
     };
-    let settings = args.settings(default_horizon);
+    let settings = args.settings(default_horizon)?;
     validate_settings(&settings)?;
     let out = args
         .out
@@ -174,21 +212,7 @@ pub fn validate_settings(settings: &RunSettings) -> Result<()> {
         ..Default::default()
     };
     options.validate()?;
-    match settings.integrator {
-        IntegratorChoice::Euler { step } | IntegratorChoice::Rk4 { step } => {
-            ismh_integrators::Rk4::new(step)?;
-        }
-        IntegratorChoice::Dopri5 {
-            rtol,
-            atol,
-            max_step,
-        } => {
-            let d = ismh_integrators::Dopri5::new(rtol, atol)?;
-            if let Some(h) = max_step {
-                d.with_max_step(h)?;
-            }
-        }
-    }
+    settings.integrator.validate()?;
     Ok(())
 }
 

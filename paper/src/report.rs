@@ -15,7 +15,7 @@ use ismh_output::files::{metrics_table_maps, prepare_output_dir, write_run};
 use ismh_output::progress::run_loaded;
 use ismh_scenario::dynrun::DynRun;
 use ismh_scenario::scenario::{LoadedScenario, Scenario};
-use ismh_scenario::{CliError, Result};
+use ismh_scenario::{CliError, IoAction, Result};
 
 /// The scenario files shipped in `scenarios/`, embedded so the binary reproduces the
 /// paper from any folder.
@@ -622,11 +622,7 @@ pub fn reproduce(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<PathBu
         let _ = writeln!(md, "(Empirical γ̂ not simulated: `--horizon` was given.)\n");
     }
     let report = out.join("report.md");
-    std::fs::write(&report, md).map_err(|source| CliError::Io {
-        action: "cannot write",
-        path: report.clone(),
-        source,
-    })?;
+    std::fs::write(&report, md).map_err(CliError::io(IoAction::Write, &report))?;
     if !quiet {
         eprintln!("wrote {}", report.display());
     }

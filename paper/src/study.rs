@@ -7,7 +7,6 @@ use ismh::{
     SineReference, Square, SumOfSines, VectorSignal,
 };
 use ismh_controllers::{CaoXuFjrParams, DerivativeModel, IsmhFjrParams};
-use ismh_integrators::{Dopri5, Euler, Rk4};
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
@@ -17,44 +16,14 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use ismh::Metrics;
-use ismh_output::files::{create, io_at, metrics_table_maps};
+use ismh_output::files::{create, metrics_table_maps};
 use ismh_scenario::dynrun::{metrics_map, DynRun};
-use ismh_scenario::{CliError, Result};
+use ismh_scenario::integrator::IntegratorSpec;
+use ismh_scenario::{with_integrator, CliError, IoAction, Result};
 use serde_json::{Map, Value};
 
 /// A run of the FJR closed loop.
 pub type FjrRun = Run<f64, 4, 1, 1>;
-
-/// Which integrator advances the closed loop.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case")]
-pub enum IntegratorChoice {
-    /// Explicit Euler with fixed step.
-    Euler {
-        /// Step size h.
-        step: f64,
-    },
-    /// Classical RK4 with fixed step.
-    Rk4 {
-        /// Step size h.
-        step: f64,
-    },
-    /// Dormand–Prince 5(4) with Hairer's step-size control.
-    Dopri5 {
-        /// Relative tolerance.
-        rtol: f64,
-        /// Absolute tolerance.
-        atol: f64,
-        /// Largest step, if limited.
-        max_step: Option<f64>,
-    },
-}
-
-impl Default for IntegratorChoice {
-    fn default() -> Self {
-        IntegratorChoice::Rk4 { step: 1e-5 }
-    }
-}
 
 /// Settings shared by every paper run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -64,7 +33,7 @@ pub struct RunSettings {
     /// Spacing of the written trajectory (s).
     pub output_interval: f64,
     /// The integrator.
-    pub integrator: IntegratorChoice,
+    pub integrator: IntegratorSpec,
     /// Continuous or sampled controller.
     pub mode: ControllerMode<f64>,
     /// How θ̇_d, θ̈_d are computed (erratum E4).
@@ -80,7 +49,7 @@ impl Default for RunSettings {
         RunSettings {
             horizon: 10.0,
             output_interval: 1e-3,
-            integrator: IntegratorChoice::default(),
+            integrator: IntegratorSpec::default(),
             mode: ControllerMode::Continuous,
             derivatives: DerivativeModel::Nominal,
             saturate: false,
@@ -160,6 +129,7 @@ where
     Wm: VectorSignal<f64, 1>,
     Wu: VectorSignal<f64, 1>,
 {
+    settings.integrator.validate()?;
     let mut actuator = paper_actuator::<f64>();
     actuator.saturate = settings.saturate;
     let options = SimulationOptions {
@@ -174,29 +144,12 @@ where
     };
     let plant = FlexibleJointRobot::paper();
     let x0 = SVector::<f64, 4>::zeros();
-    macro_rules! go {
-        ($integrator:expr) => {
-            Simulator::new(plant, controller, $integrator, matched, unmatched)
-                .initial_state(x0)
-                .options(options)
-                .run()?
-        };
-    }
-    Ok(match settings.integrator {
-        IntegratorChoice::Euler { step } => go!(Euler::new(step)?),
-        IntegratorChoice::Rk4 { step } => go!(Rk4::new(step)?),
-        IntegratorChoice::Dopri5 {
-            rtol,
-            atol,
-            max_step,
-        } => {
-            let mut d = Dopri5::new(rtol, atol)?.with_max_steps(u64::MAX / 4)?;
-            if let Some(h) = max_step {
-                d = d.with_max_step(h)?;
-            }
-            go!(d)
-        }
-    })
+    Ok(with_integrator!(&settings.integrator, |i| {
+        Simulator::new(plant, controller, i.clone(), matched, unmatched)
+            .initial_state(x0)
+            .options(options)
+            .run()?
+    }))
 }
 
 /// A finished paper run with the gain conditions of its controller.
@@ -264,8 +217,9 @@ pub fn write_runs(dir: &Path, runs: &[PaperRun]) -> Result<Vec<PathBuf>> {
         let name = run.controller.clone();
         let path = dir.join(format!("{name}.csv"));
         let mut w = create(path.clone())?;
-        run.write_csv(&mut w).map_err(io_at(&path))?;
-        w.flush().map_err(io_at(&path))?;
+        run.write_csv(&mut w)
+            .map_err(CliError::io(IoAction::Write, &path))?;
+        w.flush().map_err(CliError::io(IoAction::Write, &path))?;
         written.push(path);
         metrics.insert(name.clone(), Value::Object(run.metrics_map()));
         conditions.insert(
@@ -280,7 +234,7 @@ pub fn write_runs(dir: &Path, runs: &[PaperRun]) -> Result<Vec<PathBuf>> {
                 what: file.to_string(),
                 message: e.to_string(),
             })?;
-        fs::write(&path, text + "\n").map_err(io_at(&path))?;
+        fs::write(&path, text + "\n").map_err(CliError::io(IoAction::Write, &path))?;
         written.push(path);
     }
     Ok(written)

@@ -9,7 +9,7 @@ use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::registry::{BuiltinIntegrator, DynPlant, RunSetup, SignalPlugin};
+use crate::registry::{DynPlant, RunSetup, SignalPlugin};
 
 /// How the figures of merit are named (spec §9 names for the FJR: `x1`…, `voltage`,
 /// `v`, 10 V).
@@ -239,10 +239,5 @@ where
             DynRun::from_run(sim.run_keeping_partial()?, naming)
         }};
     }
-    Ok(match setup.integrator.builtin() {
-        BuiltinIntegrator::Euler(i) => go!(i),
-        BuiltinIntegrator::Rk4(i) => go!(i),
-        BuiltinIntegrator::Dp5(i) => go!(i),
-        BuiltinIntegrator::Dopri5(i) => go!(i),
-    })
+    Ok(crate::with_integrator!(setup.integrator, |i| go!(i)))
 }

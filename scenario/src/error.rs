@@ -17,8 +17,8 @@ pub enum CliError {
     /// A file or folder could not be read or written.
     #[error("{action} `{}`: {source}", path.display())]
     Io {
-        /// What was being done ("cannot create output folder", …).
-        action: &'static str,
+        /// What was being done.
+        action: IoAction,
         /// The path involved.
         path: PathBuf,
         /// The underlying error.
@@ -68,7 +68,63 @@ pub enum CliError {
     Usage(String),
 }
 
+/// What was being done when a file operation failed. It decides the exit code: a file
+/// or folder that the user named and that cannot be read or created is bad input (2);
+/// a write that fails once work has started is a failure while running (1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum IoAction {
+    /// Creating the output folder.
+    CreateFolder,
+    /// Creating files in the output folder (the write probe before any run).
+    CreateFiles,
+    /// Reading a scenario file.
+    ReadScenario,
+    /// Reading the results of an earlier sweep.
+    ReadResults,
+    /// Writing a result file.
+    Write,
+    /// Appending to a result file.
+    Append,
+}
+
+impl IoAction {
+    /// Whether the failure is bad input (nothing was written yet).
+    pub fn is_bad_input(self) -> bool {
+        matches!(
+            self,
+            IoAction::CreateFolder
+                | IoAction::CreateFiles
+                | IoAction::ReadScenario
+                | IoAction::ReadResults
+        )
+    }
+}
+
+impl std::fmt::Display for IoAction {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            IoAction::CreateFolder => "cannot create output folder",
+            IoAction::CreateFiles => "cannot create files in output folder",
+            IoAction::ReadScenario => "cannot read scenario",
+            IoAction::ReadResults => "cannot read results",
+            IoAction::Write => "cannot write",
+            IoAction::Append => "cannot append to",
+        })
+    }
+}
+
 impl CliError {
+    /// The wrapper of an I/O error of `action` on `path`, for `map_err`.
+    pub fn io(action: IoAction, path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Self {
+        let path = path.into();
+        move |source| CliError::Io {
+            action,
+            path,
+            source,
+        }
+    }
+
     /// The process exit code: 2 for bad input, 1 for failures while running.
     pub fn exit_code(&self) -> i32 {
         match self {
@@ -78,11 +134,7 @@ impl CliError {
             | CliError::Usage(_)
             | CliError::Parse { .. }
             | CliError::Scenario { .. } => 2,
-            CliError::Io { action, .. }
-                if action.starts_with("cannot create") || action.starts_with("cannot read") =>
-            {
-                2
-            }
+            CliError::Io { action, .. } if action.is_bad_input() => 2,
             _ => 1,
         }
     }

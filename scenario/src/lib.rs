@@ -13,7 +13,8 @@
 pub mod builtin;
 pub mod dynrun;
 pub mod error;
+pub mod integrator;
 pub mod registry;
 pub mod scenario;
 
-pub use error::{CliError, Result};
+pub use error::{CliError, IoAction, Result};

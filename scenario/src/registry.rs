@@ -66,11 +66,43 @@ where
     Box::new(plant)
 }
 
+/// The concrete type behind a plugin trait object, for code that knows it (for example a
+/// certificate report written for one controller type): a type test, never a name test.
+///
+/// Implemented for every `'static` type; reach it through [`downcast_controller`] or
+/// [`downcast_plant`], which call it on the trait object and not on a box around it.
+pub trait AsAny {
+    /// `self` as [`Any`].
+    fn as_any(&self) -> &dyn Any;
+}
+
+impl<T: Any> AsAny for T {
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+}
+
+/// The controller plugin's parameters as their concrete type `C`, or `None` for a
+/// controller of another type.
+pub fn downcast_controller<C: Any>(controller: &dyn ControllerPlugin) -> Option<&C> {
+    controller.as_any().downcast_ref::<C>()
+}
+
+/// The plant plugin as its concrete type `S`, or `None` for a plant of another type.
+pub fn downcast_plant<S: Any>(plant: &dyn PlantPlugin) -> Option<&S> {
+    plant.as_any().downcast_ref::<S>()
+}
+
 /// A plant that can be named in a scenario file.
 #[typetag::serde(tag = "type")]
-pub trait PlantPlugin: Debug + Send + Sync {
+pub trait PlantPlugin: AsAny + Debug + Send + Sync {
     /// Its dimensions.
     fn dims(&self) -> Dims;
+    /// The family of plants it belongs to: plants of one family share their equations
+    /// and differ in parameters (default: its own `type` name).
+    fn family(&self) -> &'static str {
+        self.typetag_name()
+    }
     /// Checks the parameters (names and ranges in the error).
     ///
     /// # Errors
@@ -92,7 +124,7 @@ pub struct RunSetup<'a> {
     /// Unmatched disturbances (one per channel, or none for zero).
     pub unmatched: &'a [Box<dyn SignalPlugin>],
     /// The integrator.
-    pub integrator: &'a dyn IntegratorPlugin,
+    pub integrator: &'a crate::integrator::IntegratorSpec,
     /// Run settings.
     pub options: ismh::SimulationOptions<f64>,
     /// Initial plant state (empty for zero).
@@ -116,8 +148,14 @@ pub struct DisturbanceBounds {
 }
 
 /// A controller that can be named in a scenario file.
+///
+/// Besides building and running itself, a controller plugin says what it is: the plant
+/// family it was designed for ([`ControllerPlugin::plant_family`]), how its signals are named
+/// ([`ControllerPlugin::units`], [`ControllerPlugin::sliding_symbol`]) and the gain
+/// conditions of its theory. Code that knows a plugin's concrete type reaches it by
+/// [`downcast_controller`], never by comparing names.
 #[typetag::serde(tag = "type")]
-pub trait ControllerPlugin: Debug + Send + Sync {
+pub trait ControllerPlugin: AsAny + Debug + Send + Sync {
     /// The plant dimensions it is designed for.
     fn dims(&self) -> Dims;
     /// Checks the parameters.
@@ -133,6 +171,19 @@ pub trait ControllerPlugin: Debug + Send + Sync {
     /// Whether it needs a `reference` in the scenario.
     fn needs_reference(&self) -> bool {
         false
+    }
+    /// The symbol of its sliding variable in figures and reports (default `s`; Cao–Xu's
+    /// conventional integral surface is `σ`).
+    fn sliding_symbol(&self) -> &'static str {
+        "s"
+    }
+    /// The plant family it was designed for ([`PlantPlugin::family`]), if one; a
+    /// scenario that pairs it with a plant of another family is refused by `check`,
+    /// while plants of the same family with other parameters (a nominal design against
+    /// a perturbed plant) are accepted. `None` (the default) accepts any plant of the
+    /// right dimensions.
+    fn plant_family(&self) -> Option<&'static str> {
+        None
     }
     /// The gain conditions of its theory for the given disturbance bounds (reported, not
     /// enforced).
@@ -152,32 +203,6 @@ pub trait ControllerPlugin: Debug + Send + Sync {
         plant: Box<dyn Any + Send>,
         setup: RunSetup<'_>,
     ) -> Result<crate::dynrun::DynRun>;
-}
-
-/// The built-in integrators a scenario can name. Integrators are generic over the state
-/// type, so a scenario can only use these; user integrators work from Rust code.
-#[derive(Clone, Copy, Debug)]
-pub enum BuiltinIntegrator<'a> {
-    /// Explicit Euler.
-    Euler(&'a ismh_integrators::Euler),
-    /// Classical RK4.
-    Rk4(&'a ismh_integrators::Rk4),
-    /// Fixed-step Dormand–Prince 5.
-    Dp5(&'a ismh_integrators::Dp5Fixed),
-    /// Adaptive Dormand–Prince 5(4).
-    Dopri5(&'a ismh_integrators::Dopri5),
-}
-
-/// An integrator that can be named in a scenario file.
-#[typetag::serde(tag = "type")]
-pub trait IntegratorPlugin: Debug + Send + Sync {
-    /// Checks the configuration.
-    ///
-    /// # Errors
-    /// The first invalid setting.
-    fn validate(&self) -> Result<()>;
-    /// The integrator itself.
-    fn builtin(&self) -> BuiltinIntegrator<'_>;
 }
 
 /// A reference signal that can be named in a scenario file.
@@ -208,7 +233,7 @@ pub enum PluginKind {
     Plant,
     /// [`ControllerPlugin`].
     Controller,
-    /// [`IntegratorPlugin`].
+    /// [`IntegratorSpec`](crate::integrator::IntegratorSpec).
     Integrator,
     /// [`ReferencePlugin`].
     Reference,
@@ -253,7 +278,51 @@ pub fn plugins() -> Vec<&'static PluginEntry> {
     all
 }
 
-/// Registers a plugin in the listing: role (`Plant`, `Controller`, `Integrator`,
+/// Declares a plugin once: its role, its scenario-file `type` name, its type, a one-line
+/// summary, an example value and the body of its trait implementation. The name is
+/// given to typetag (so files can name it) and to the listing (so `ismh plugins` shows
+/// it and the tests round-trip it) from this one place.
+///
+/// ```ignore
+/// ismh_scenario::plugin! {
+///     Plant "my_plant" = MyPlant,
+///     summary: "what it is",
+///     example: MyPlant::default(),
+///     {
+///         fn dims(&self) -> Dims { /* … */ }
+///         fn validate(&self) -> ismh::Result<()> { /* … */ }
+///         fn build(&self) -> ismh::Result<Box<dyn std::any::Any + Send>> { /* … */ }
+///     }
+/// }
+/// ```
+///
+/// The crate that uses it depends on `typetag` (its generated code names it).
+#[macro_export]
+macro_rules! plugin {
+    ($kind:ident $name:literal = $ty:ty, summary: $summary:literal, example: $example:expr, { $($body:tt)* }) => {
+        $crate::plugin!(@impl $kind, $name, $ty, { $($body)* });
+        $crate::register_plugin!($kind, $name, $summary, $example);
+    };
+    (@impl Plant, $name:literal, $ty:ty, { $($body:tt)* }) => {
+        #[typetag::serde(name = $name)]
+        impl $crate::registry::PlantPlugin for $ty { $($body)* }
+    };
+    (@impl Controller, $name:literal, $ty:ty, { $($body:tt)* }) => {
+        #[typetag::serde(name = $name)]
+        impl $crate::registry::ControllerPlugin for $ty { $($body)* }
+    };
+    (@impl Reference, $name:literal, $ty:ty, { $($body:tt)* }) => {
+        #[typetag::serde(name = $name)]
+        impl $crate::registry::ReferencePlugin for $ty { $($body)* }
+    };
+    (@impl Disturbance, $name:literal, $ty:ty, { $($body:tt)* }) => {
+        #[typetag::serde(name = $name)]
+        impl $crate::registry::SignalPlugin for $ty { $($body)* }
+    };
+}
+
+/// Registers a plugin in the listing only (the lower half of [`plugin!`], for an
+/// implementation written out by hand): role (`Plant`, `Controller`, `Integrator`,
 /// `Reference`, `Disturbance`), the `type` name given to `#[typetag::serde(name = …)]`,
 /// a one-line summary and an example value.
 #[macro_export]
@@ -263,9 +332,6 @@ macro_rules! register_plugin {
     };
     (Controller, $name:literal, $summary:literal, $example:expr) => {
         $crate::register_plugin!(@entry Controller, ControllerPlugin, $name, $summary, $example);
-    };
-    (Integrator, $name:literal, $summary:literal, $example:expr) => {
-        $crate::register_plugin!(@entry Integrator, IntegratorPlugin, $name, $summary, $example);
     };
     (Reference, $name:literal, $summary:literal, $example:expr) => {
         $crate::register_plugin!(@entry Reference, ReferencePlugin, $name, $summary, $example);

@@ -51,11 +51,11 @@ use ismh::{Actuator, Condition, ControllerMode, Error, SimulationOptions};
 use serde::{Deserialize, Serialize};
 
 use crate::dynrun::{DynRun, MetricNaming};
+use crate::integrator::IntegratorSpec;
 use crate::registry::{
-    BuiltinIntegrator, ControllerPlugin, Dims, DisturbanceBounds, IntegratorPlugin, PlantPlugin,
-    ReferencePlugin, RunSetup, SignalPlugin,
+    ControllerPlugin, Dims, DisturbanceBounds, PlantPlugin, ReferencePlugin, RunSetup, SignalPlugin,
 };
-use crate::{CliError, Result};
+use crate::{CliError, IoAction, Result};
 
 /// The most steps a fixed-step scenario may take (a guard against a step of 10⁻³⁰⁰ making
 /// a run that never ends).
@@ -235,7 +235,7 @@ pub struct Scenario {
     /// The controller.
     pub controller: Box<dyn ControllerPlugin>,
     /// The integrator.
-    pub integrator: Box<dyn IntegratorPlugin>,
+    pub integrator: IntegratorSpec,
     /// The reference, for tracking controllers.
     #[serde(default)]
     pub reference: Option<Box<dyn ReferencePlugin>>,
@@ -341,11 +341,7 @@ impl Scenario {
     /// Unreadable file, text that is not UTF-8, syntax or schema errors.
     pub fn load(path: &Path) -> Result<Scenario> {
         let format = Format::of(path)?;
-        let bytes = std::fs::read(path).map_err(|source| CliError::Io {
-            action: "cannot read scenario",
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = std::fs::read(path).map_err(CliError::io(IoAction::ReadScenario, path))?;
         let text = String::from_utf8(bytes).map_err(|e| CliError::Parse {
             path: path.to_path_buf(),
             message: format!(
@@ -414,12 +410,7 @@ impl Scenario {
         self.plant.validate()?;
         self.controller.validate()?;
         self.integrator.validate()?;
-        let fixed_step = match self.integrator.builtin() {
-            BuiltinIntegrator::Euler(i) => Some(i.step),
-            BuiltinIntegrator::Rk4(i) => Some(i.step),
-            BuiltinIntegrator::Dp5(i) => Some(i.step),
-            BuiltinIntegrator::Dopri5(_) => None,
-        };
+        let fixed_step = self.integrator.fixed_step();
         if let Some(step) = fixed_step {
             let steps = (options.end - options.start) / step;
             if steps > MAX_FIXED_STEPS {
@@ -431,6 +422,19 @@ impl Scenario {
                          ({steps:.3e} requested): raise it or shorten the run"
                     ),
                 ));
+            }
+        }
+        if let Some(family) = self.controller.plant_family() {
+            if self.plant.family() != family {
+                return Err(Error::Config(format!(
+                    "controller `{}` is designed for plants of the `{family}` family, but \
+                     plant `{}` is of the `{}` family: choose a controller designed for \
+                     this plant (`ismh plugins` lists them) or a plant of the `{family}` \
+                     family",
+                    self.controller.typetag_name(),
+                    self.plant.typetag_name(),
+                    self.plant.family()
+                )));
             }
         }
         let dims = self.plant.dims();
@@ -509,7 +513,7 @@ impl Scenario {
             reference: self.reference.as_deref(),
             matched: &self.disturbances.matched,
             unmatched: &self.disturbances.unmatched,
-            integrator: self.integrator.as_ref(),
+            integrator: &self.integrator,
             options: self.options()?,
             initial_state: &self.simulation.initial_state,
             naming: {

@@ -28,7 +28,7 @@ use serde_json::{Map, Value};
 use ismh_output::files::prepare_output_dir;
 use ismh_output::plot;
 use ismh_scenario::scenario::{set_dotted, Format, Scenario};
-use ismh_scenario::{CliError, Result};
+use ismh_scenario::{CliError, IoAction, Result};
 
 /// A random distribution for `--sample`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -214,7 +214,7 @@ pub struct RunInputs {
 
 fn read_table(path: &Path) -> Result<toml::Table> {
     let text = std::fs::read_to_string(path).map_err(|source| CliError::Io {
-        action: "cannot read scenario",
+        action: IoAction::ReadScenario,
         path: path.to_path_buf(),
         source,
     })?;
@@ -441,7 +441,7 @@ const CSV: &str = "results.csv";
 /// I/O errors; a line in the middle that is not a record.
 pub fn read_records(path: &Path) -> Result<Vec<RunRecord>> {
     let io = |source| CliError::Io {
-        action: "cannot read results",
+        action: IoAction::ReadResults,
         path: path.to_path_buf(),
         source,
     };
@@ -580,7 +580,7 @@ pub fn write_canonical(dir: &Path, records: &mut Vec<RunRecord>) -> Result<()> {
         let path = dir.join(name);
         let tmp = dir.join(format!(".{name}.tmp"));
         let io = |source| CliError::Io {
-            action: "cannot write",
+            action: IoAction::Write,
             path: path.clone(),
             source,
         };
@@ -637,7 +637,7 @@ pub fn run_sweep(plan: &SweepPlan, options: &SweepOptions) -> Result<SweepOutcom
             .append(true)
             .open(&path)
             .map_err(|source| CliError::Io {
-                action: "cannot write",
+                action: IoAction::Write,
                 path,
                 source,
             })
@@ -674,7 +674,7 @@ pub fn run_sweep(plan: &SweepPlan, options: &SweepOptions) -> Result<SweepOutcom
             if let Err(source) = a.append(&record) {
                 if let Ok(mut slot) = write_error.lock() {
                     slot.get_or_insert(CliError::Io {
-                        action: "cannot append to",
+                        action: IoAction::Append,
                         path: jsonl_path.clone(),
                         source,
                     });
@@ -838,7 +838,7 @@ pub fn write_summary(dir: &Path, records: &[RunRecord]) -> Result<Vec<PathBuf>> 
     let mut files = Vec::new();
     let path = dir.join("summary.md");
     std::fs::write(&path, md).map_err(|source| CliError::Io {
-        action: "cannot write",
+        action: IoAction::Write,
         path: path.clone(),
         source,
     })?;
@@ -846,7 +846,7 @@ pub fn write_summary(dir: &Path, records: &[RunRecord]) -> Result<Vec<PathBuf>> 
     let path = dir.join("summary.json");
     let text = serde_json::to_string_pretty(&summary).map_err(|e| usage(e.to_string()))?;
     std::fs::write(&path, text + "\n").map_err(|source| CliError::Io {
-        action: "cannot write",
+        action: IoAction::Write,
         path: path.clone(),
         source,
     })?;

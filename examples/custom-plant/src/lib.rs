@@ -8,9 +8,9 @@
 //!
 //! Three steps make it usable from scenario files and the `ismh` command line:
 //! 1. implement [`ismh::AffineSystem`] (the physics);
-//! 2. implement [`ismh_scenario::registry::PlantPlugin`] under a `#[typetag::serde(name = …)]`
-//!    (the name used in files);
-//! 3. list it with [`ismh_scenario::register_plugin!`] (so `ismh plugins` shows it).
+//! 2. implement [`ismh_scenario::registry::PlantPlugin`] with [`ismh_scenario::plugin!`],
+//!    which gives it the name used in files and lists it (so `ismh plugins` shows it);
+//! 3. declare its family: the FJR's, so the paper's controllers accept it.
 //!
 //! Because its dimensions are those of the FJR (4 states, 1 input, 1 unmatched channel),
 //! the built-in `ismh_fjr` and `cao_xu_fjr` controllers can drive it; the friction then
@@ -19,7 +19,7 @@
 use std::any::Any;
 
 use ismh::{AffineSystem, Result};
-use ismh_scenario::registry::{boxed_plant, Dims, PlantPlugin};
+use ismh_scenario::registry::{boxed_plant, Dims};
 use nalgebra::{SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
@@ -84,34 +84,37 @@ impl AffineSystem<f64, 4, 1, 1> for FrictionJoint {
     }
 }
 
-#[typetag::serde(name = "flexible_joint_with_friction")]
-impl PlantPlugin for FrictionJoint {
-    fn dims(&self) -> Dims {
-        Dims {
-            states: 4,
-            inputs: 1,
-            unmatched: 1,
+ismh_scenario::plugin! {
+    Plant "flexible_joint_with_friction" = FrictionJoint,
+    summary: "FJR with viscous and Coulomb link friction (example of a user plant)",
+    example: FrictionJoint::default(),
+    {
+        fn dims(&self) -> Dims {
+            Dims {
+                states: 4,
+                inputs: 1,
+                unmatched: 1,
+            }
+        }
+        // The FJR with friction: the paper's controllers, designed for the frictionless
+        // robot, accept it as a member of their family (the friction is what they do not
+        // model).
+        fn family(&self) -> &'static str {
+            "flexible_joint"
+        }
+        fn validate(&self) -> Result<()> {
+            use ismh::error::{require_non_negative, require_positive};
+            require_positive("plant.m", self.m)?;
+            require_positive("plant.k", self.k)?;
+            require_positive("plant.J", self.j)?;
+            require_non_negative("plant.g", self.g)?;
+            require_non_negative("plant.viscous", self.viscous)?;
+            require_non_negative("plant.coulomb", self.coulomb)?;
+            require_positive("plant.coulomb_velocity", self.coulomb_velocity)
+        }
+        fn build(&self) -> Result<Box<dyn Any + Send>> {
+            self.validate()?;
+            Ok(boxed_plant(*self))
         }
     }
-    fn validate(&self) -> Result<()> {
-        use ismh::error::{require_non_negative, require_positive};
-        require_positive("plant.m", self.m)?;
-        require_positive("plant.k", self.k)?;
-        require_positive("plant.J", self.j)?;
-        require_non_negative("plant.g", self.g)?;
-        require_non_negative("plant.viscous", self.viscous)?;
-        require_non_negative("plant.coulomb", self.coulomb)?;
-        require_positive("plant.coulomb_velocity", self.coulomb_velocity)
-    }
-    fn build(&self) -> Result<Box<dyn Any + Send>> {
-        self.validate()?;
-        Ok(boxed_plant(*self))
-    }
 }
-
-ismh_scenario::register_plugin!(
-    Plant,
-    "flexible_joint_with_friction",
-    "FJR with viscous and Coulomb link friction (example of a user plant)",
-    FrictionJoint::default()
-);

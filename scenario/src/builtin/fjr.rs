@@ -6,10 +6,8 @@ use std::any::Any;
 
 use super::reference_for;
 use crate::dynrun::{simulate_static, DynRun, MetricNaming};
-use crate::register_plugin;
-use crate::registry::{
-    boxed_plant, ControllerPlugin, Dims, DisturbanceBounds, PlantPlugin, RunSetup,
-};
+use crate::plugin;
+use crate::registry::{boxed_plant, Dims, DisturbanceBounds, RunSetup};
 use ismh::{Condition, Result};
 use ismh_controllers::{CaoXuFjrParams, IsmhFjrParams};
 use ismh_plants::FlexibleJointRobot;
@@ -22,24 +20,25 @@ const FJR_DIMS: Dims = Dims {
 
 // ---------------------------------------------------------------- plants
 
-#[typetag::serde(name = "flexible_joint")]
-impl PlantPlugin for FlexibleJointRobot<f64> {
-    fn dims(&self) -> Dims {
-        FJR_DIMS
-    }
-    fn validate(&self) -> Result<()> {
-        self.params.validate("plant")
-    }
-    fn build(&self) -> Result<Box<dyn Any + Send>> {
-        Ok(boxed_plant(FlexibleJointRobot::new(self.params)?))
+plugin! {
+    Plant "flexible_joint" = FlexibleJointRobot<f64>,
+    summary: "one-link flexible-joint robot [28]-[29]: states (q, q_dot, theta, theta_dot), input tau",
+    example: FlexibleJointRobot::<f64>::paper(),
+    {
+        fn dims(&self) -> Dims {
+            FJR_DIMS
+        }
+        fn family(&self) -> &'static str {
+            "flexible_joint"
+        }
+        fn validate(&self) -> Result<()> {
+            self.params.validate("plant")
+        }
+        fn build(&self) -> Result<Box<dyn Any + Send>> {
+            Ok(boxed_plant(FlexibleJointRobot::new(self.params)?))
+        }
     }
 }
-register_plugin!(
-    Plant,
-    "flexible_joint",
-    "one-link flexible-joint robot [28]-[29]: states (q, q_dot, theta, theta_dot), input tau",
-    FlexibleJointRobot::<f64>::paper()
-);
 
 // ---------------------------------------------------------------- controllers
 
@@ -49,63 +48,68 @@ fn fjr_units() -> (Vec<String>, String) {
     (naming.error_units, naming.sliding_unit)
 }
 
-#[typetag::serde(name = "ismh_fjr")]
-impl ControllerPlugin for IsmhFjrParams<f64> {
-    fn dims(&self) -> Dims {
-        FJR_DIMS
-    }
-    fn validate(&self) -> Result<()> {
-        IsmhFjrParams::validate(self)
-    }
-    fn needs_reference(&self) -> bool {
-        true
-    }
-    fn units(&self) -> (Vec<String>, String) {
-        fjr_units()
-    }
-    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
-        IsmhFjrParams::conditions(self, bounds.matched, bounds.unmatched)
-    }
-    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
-        let controller = self.build(reference_for(&setup, "ismh_fjr")?)?;
-        simulate_static(plant, controller, setup)
+plugin! {
+    Controller "ismh_fjr" = IsmhFjrParams<f64>,
+    summary: "iSMH tracking controller for the FJR: ISM (corrected [10]) + nonlinear H-infinity [50]",
+    example: IsmhFjrParams::<f64>::paper_sim1(),
+    {
+        fn dims(&self) -> Dims {
+            FJR_DIMS
+        }
+        fn plant_family(&self) -> Option<&'static str> {
+            Some("flexible_joint")
+        }
+        fn validate(&self) -> Result<()> {
+            IsmhFjrParams::validate(self)
+        }
+        fn needs_reference(&self) -> bool {
+            true
+        }
+        fn units(&self) -> (Vec<String>, String) {
+            fjr_units()
+        }
+        fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+            IsmhFjrParams::conditions(self, bounds.matched, bounds.unmatched)
+        }
+        fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+            let controller = self.build(reference_for(&setup, "ismh_fjr")?)?;
+            simulate_static(plant, controller, setup)
+        }
     }
 }
-register_plugin!(
-    Controller,
-    "ismh_fjr",
-    "iSMH tracking controller for the FJR: ISM (corrected [10]) + nonlinear H-infinity [50]",
-    IsmhFjrParams::<f64>::paper_sim1()
-);
 
-#[typetag::serde(name = "cao_xu_fjr")]
-impl ControllerPlugin for CaoXuFjrParams<f64> {
-    fn dims(&self) -> Dims {
-        FJR_DIMS
-    }
-    fn validate(&self) -> Result<()> {
-        CaoXuFjrParams::validate(self)
-    }
-    fn needs_reference(&self) -> bool {
-        true
-    }
-    fn units(&self) -> (Vec<String>, String) {
-        fjr_units()
-    }
-    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
-        CaoXuFjrParams::conditions(self, bounds.matched, bounds.unmatched)
-    }
-    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
-        let controller = self.build(reference_for(&setup, "cao_xu_fjr")?)?;
-        simulate_static(plant, controller, setup)
+plugin! {
+    Controller "cao_xu_fjr" = CaoXuFjrParams<f64>,
+    summary: "Cao-Xu comparison controller for the FJR [53], [56], [61]-[62]",
+    example: CaoXuFjrParams::<f64>::paper_sim1(),
+    {
+        fn dims(&self) -> Dims {
+            FJR_DIMS
+        }
+        fn plant_family(&self) -> Option<&'static str> {
+            Some("flexible_joint")
+        }
+        fn sliding_symbol(&self) -> &'static str {
+            "σ"
+        }
+        fn validate(&self) -> Result<()> {
+            CaoXuFjrParams::validate(self)
+        }
+        fn needs_reference(&self) -> bool {
+            true
+        }
+        fn units(&self) -> (Vec<String>, String) {
+            fjr_units()
+        }
+        fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+            CaoXuFjrParams::conditions(self, bounds.matched, bounds.unmatched)
+        }
+        fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+            let controller = self.build(reference_for(&setup, "cao_xu_fjr")?)?;
+            simulate_static(plant, controller, setup)
+        }
     }
 }
-register_plugin!(
-    Controller,
-    "cao_xu_fjr",
-    "Cao-Xu comparison controller for the FJR [53], [56], [61]-[62]",
-    CaoXuFjrParams::<f64>::paper_sim1()
-);
 
 /// The names of the FJR figures of merit (spec §9): errors x1…x4, command `voltage`
 /// (symbol `v`, unit V) with the 10 V limit.

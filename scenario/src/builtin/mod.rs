@@ -11,14 +11,10 @@ use ismh::{
     BoxedSignal, Constant, ConstantReference, Error, Reference, Result, SignalSum, Sine,
     SineReference, Square, Step, SumOfSines, SwitchingFunction, Zero,
 };
-use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
 use serde::{Deserialize, Serialize};
 
-use crate::register_plugin;
-use crate::registry::{
-    BuiltinIntegrator, IntegratorPlugin, PluginEntry, PluginKind, ReferencePlugin, RunSetup,
-    SignalPlugin,
-};
+use crate::plugin;
+use crate::registry::{PluginEntry, PluginKind, RunSetup, SignalPlugin};
 
 /// The scenario's reference, or an error saying a tracking controller needs one.
 pub fn reference_for(
@@ -34,64 +30,21 @@ pub fn reference_for(
     }
 }
 
-// ---------------------------------------------------------------- integrators
-
-macro_rules! integrator_plugin {
-    ($ty:ty, $name:literal, $variant:ident, $summary:literal, $example:expr) => {
-        #[typetag::serde(name = $name)]
-        impl IntegratorPlugin for $ty {
-            fn validate(&self) -> Result<()> {
-                ismh::Integrator::<f64>::workspace::<nalgebra::SVector<f64, 1>>(self).map(|_| ())
-            }
-            fn builtin(&self) -> BuiltinIntegrator<'_> {
-                BuiltinIntegrator::$variant(self)
-            }
-        }
-        register_plugin!(Integrator, $name, $summary, $example);
-    };
-}
-
-integrator_plugin!(
-    Euler,
-    "euler",
-    Euler,
-    "explicit Euler, fixed step `step`",
-    Euler { step: 1e-5 }
-);
-integrator_plugin!(
-    Rk4,
-    "rk4",
-    Rk4,
-    "classical Runge-Kutta 4, fixed step `step`",
-    Rk4 { step: 1e-5 }
-);
-integrator_plugin!(
-    Dp5Fixed,
-    "dp5",
-    Dp5,
-    "Dormand-Prince 5th-order formula, fixed step `step`",
-    Dp5Fixed { step: 1e-5 }
-);
-integrator_plugin!(
-    Dopri5,
-    "dopri5",
-    Dopri5,
-    "Dormand-Prince 5(4), Hairer's step control, dense output",
-    Dopri5::default()
-);
-
 // ---------------------------------------------------------------- references
 
 macro_rules! reference_plugin {
     ($ty:ty, $name:literal, $summary:literal, $example:expr) => {
-        #[typetag::serde(name = $name)]
-        impl ReferencePlugin for $ty {
-            fn build(&self) -> Result<Box<dyn Reference<f64> + Send + Sync>> {
-                Reference::validate(self, "reference")?;
-                Ok(Box::new(self.clone()))
+        plugin! {
+            Reference $name = $ty,
+            summary: $summary,
+            example: $example,
+            {
+                fn build(&self) -> Result<Box<dyn Reference<f64> + Send + Sync>> {
+                    Reference::validate(self, "reference")?;
+                    Ok(Box::new(self.clone()))
+                }
             }
         }
-        register_plugin!(Reference, $name, $summary, $example);
     };
 }
 
@@ -118,14 +71,17 @@ reference_plugin!(
 
 macro_rules! signal_plugin {
     ($ty:ty, $name:literal, $summary:literal, $example:expr) => {
-        #[typetag::serde(name = $name)]
-        impl SignalPlugin for $ty {
-            fn build(&self) -> Result<BoxedSignal<f64>> {
-                ismh::Signal::<f64>::validate(self, $name)?;
-                Ok(Box::new(self.clone()))
+        plugin! {
+            Disturbance $name = $ty,
+            summary: $summary,
+            example: $example,
+            {
+                fn build(&self) -> Result<BoxedSignal<f64>> {
+                    ismh::Signal::<f64>::validate(self, $name)?;
+                    Ok(Box::new(self.clone()))
+                }
             }
         }
-        register_plugin!(Disturbance, $name, $summary, $example);
     };
 }
 
@@ -201,22 +157,10 @@ pub struct SumSignal {
     pub terms: Vec<Box<dyn SignalPlugin>>,
 }
 
-#[typetag::serde(name = "sum")]
-impl SignalPlugin for SumSignal {
-    fn build(&self) -> Result<BoxedSignal<f64>> {
-        let terms = self
-            .terms
-            .iter()
-            .map(|t| t.build())
-            .collect::<Result<_>>()?;
-        Ok(Box::new(SignalSum { terms }))
-    }
-}
-register_plugin!(
-    Disturbance,
-    "sum",
-    "sum of the disturbance signals in `terms`",
-    SumSignal {
+plugin! {
+    Disturbance "sum" = SumSignal,
+    summary: "sum of the disturbance signals in `terms`",
+    example: SumSignal {
         terms: vec![
             Box::new(Sine {
                 amplitude: 1.0,
@@ -230,8 +174,18 @@ register_plugin!(
                 after: 0.2
             }),
         ]
+    },
+    {
+        fn build(&self) -> Result<BoxedSignal<f64>> {
+            let terms = self
+                .terms
+                .iter()
+                .map(|t| t.build())
+                .collect::<Result<_>>()?;
+            Ok(Box::new(SignalSum { terms }))
+        }
     }
-);
+}
 
 // ---------------------------------------------------------------- switching laws
 

@@ -21,10 +21,8 @@ use ismh_plants::{CartPole, FlexibleArm2, FlexibleJointVaryingStiffness};
 
 use crate::builtin::reference_for;
 use crate::dynrun::{simulate_static, DynRun};
-use crate::register_plugin;
-use crate::registry::{
-    boxed_plant, ControllerPlugin, Dims, DisturbanceBounds, PlantPlugin, RunSetup,
-};
+use crate::plugin;
+use crate::registry::{boxed_plant, Dims, DisturbanceBounds, RunSetup};
 
 const CART_POLE_DIMS: Dims = Dims {
     states: 4,
@@ -51,157 +49,157 @@ fn units(names: &[&str], sliding: &str) -> (Vec<String>, String) {
 
 // ---------------------------------------------------------------- plants
 
-#[typetag::serde(name = "cart_pole")]
-impl PlantPlugin for CartPole<f64> {
-    fn dims(&self) -> Dims {
-        CART_POLE_DIMS
-    }
-    fn validate(&self) -> Result<()> {
-        self.params.validate("plant")
-    }
-    fn build(&self) -> Result<Box<dyn Any + Send>> {
-        Ok(boxed_plant(CartPole::new(self.params)?.system()))
-    }
-}
-register_plugin!(
-    Plant,
-    "cart_pole",
-    "cart-pole: states (p, theta, p_dot, theta_dot), input force on the cart, matched cart \
+plugin! {
+    Plant "cart_pole" = CartPole<f64>,
+    summary: "cart-pole: states (p, theta, p_dot, theta_dot), input force on the cart, matched cart \
      force, pole torque split into matched part + orthogonal remainder",
-    CartPole::<f64>::classic()
-);
-
-#[typetag::serde(name = "flexible_arm2")]
-impl PlantPlugin for FlexibleArm2<f64> {
-    fn dims(&self) -> Dims {
-        ARM2_DIMS
-    }
-    fn validate(&self) -> Result<()> {
-        FlexibleArm2::validate(self, "plant")
-    }
-    fn build(&self) -> Result<Box<dyn Any + Send>> {
-        Ok(boxed_plant(FlexibleArm2::new(self.links, self.gravity)?))
-    }
-}
-register_plugin!(
-    Plant,
-    "flexible_arm2",
-    "two-link flexible-joint arm (Spong): states (q, q_dot, theta, theta_dot), 2 motor \
-     torques, 2 link-torque disturbances",
-    FlexibleArm2::<f64>::default_two_link()
-);
-
-#[typetag::serde(name = "flexible_joint_varying_stiffness")]
-impl PlantPlugin for FlexibleJointVaryingStiffness<f64> {
-    fn dims(&self) -> Dims {
-        FJR_DIMS
-    }
-    fn validate(&self) -> Result<()> {
-        self.params.validate("plant")
-    }
-    fn build(&self) -> Result<Box<dyn Any + Send>> {
-        Ok(boxed_plant(FlexibleJointVaryingStiffness::new(
-            self.params,
-        )?))
-    }
-}
-register_plugin!(
-    Plant,
-    "flexible_joint_varying_stiffness",
-    "one-link FJR with joint stiffness k(t) = k (1 + stiffness_amplitude sin(stiffness_frequency t))",
-    FlexibleJointVaryingStiffness {
-        params: ismh_plants::VaryingStiffnessParameters::<f64>::paper_with_variation()
-    }
-);
-
-// ---------------------------------------------------------------- controllers
-
-#[typetag::serde(name = "ismh_cart_pole")]
-impl ControllerPlugin for IsmhCartPoleParams {
-    fn dims(&self) -> Dims {
-        CART_POLE_DIMS
-    }
-    fn validate(&self) -> Result<()> {
-        IsmhCartPoleParams::validate(self)
-    }
-    fn units(&self) -> (Vec<String>, String) {
-        units(&["m", "rad", "m/s", "rad/s"], "")
-    }
-    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
-        IsmhCartPoleParams::conditions(self, bounds.matched, bounds.unmatched)
-    }
-    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
-        simulate_static(plant, self.build()?, setup)
-    }
-}
-register_plugin!(
-    Controller,
-    "ismh_cart_pole",
-    "ISM + nonlinear H-infinity regulator for the cart-pole about the upright (Riccati storage)",
-    IsmhCartPoleParams::default_design()
-);
-
-#[typetag::serde(name = "ismh_arm2")]
-impl ControllerPlugin for IsmhArmParams<2, 8> {
-    fn dims(&self) -> Dims {
-        ARM2_DIMS
-    }
-    fn validate(&self) -> Result<()> {
-        IsmhArmParams::validate(self)
-    }
-    fn units(&self) -> (Vec<String>, String) {
-        units(
-            &[
-                "rad", "rad", "rad/s", "rad/s", "rad", "rad", "rad/s", "rad/s",
-            ],
-            "rad/s",
-        )
-    }
-    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
-        IsmhArmParams::conditions(self, bounds.matched, bounds.unmatched)
-    }
-    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
-        simulate_static(plant, self.build()?, setup)
-    }
-}
-register_plugin!(
-    Controller,
-    "ismh_arm2",
-    "multi-input ISM + nonlinear H-infinity set-point controller for the two-link arm \
-     (motor PD + gravity compensation, Riccati storage)",
-    IsmhArmParams::<2, 8>::default_design()
-);
-
-#[typetag::serde(name = "ismh_fjr_varying")]
-impl ControllerPlugin for IsmhFjrVaryingParams {
-    fn dims(&self) -> Dims {
-        FJR_DIMS
-    }
-    fn validate(&self) -> Result<()> {
-        IsmhFjrVaryingParams::validate(self)
-    }
-    fn needs_reference(&self) -> bool {
-        true
-    }
-    fn units(&self) -> (Vec<String>, String) {
-        units(&["rad", "rad/s", "rad", "rad/s"], "rad/s")
-    }
-    fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
-        IsmhFjrVaryingParams::conditions(self, bounds.matched, bounds.unmatched)
-    }
-    fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
-        let reference = reference_for(&setup, "ismh_fjr_varying")?;
-        if self.time_varying_storage {
-            simulate_static(plant, self.build(reference)?, setup)
-        } else {
-            simulate_static(plant, self.build_frozen(reference)?, setup)
+    example: CartPole::<f64>::classic(),
+    {
+        fn dims(&self) -> Dims {
+            CART_POLE_DIMS
+        }
+        fn validate(&self) -> Result<()> {
+            self.params.validate("plant")
+        }
+        fn build(&self) -> Result<Box<dyn Any + Send>> {
+            Ok(boxed_plant(CartPole::new(self.params)?.system()))
         }
     }
 }
-register_plugin!(
-    Controller,
-    "ismh_fjr_varying",
-    "iSMH tracking controller for the varying-stiffness FJR: backstepping with k(t), ISM, \
+
+plugin! {
+    Plant "flexible_arm2" = FlexibleArm2<f64>,
+    summary: "two-link flexible-joint arm (Spong): states (q, q_dot, theta, theta_dot), 2 motor \
+     torques, 2 link-torque disturbances",
+    example: FlexibleArm2::<f64>::default_two_link(),
+    {
+        fn dims(&self) -> Dims {
+            ARM2_DIMS
+        }
+        fn validate(&self) -> Result<()> {
+            FlexibleArm2::validate(self, "plant")
+        }
+        fn build(&self) -> Result<Box<dyn Any + Send>> {
+            Ok(boxed_plant(FlexibleArm2::new(self.links, self.gravity)?))
+        }
+    }
+}
+
+plugin! {
+    Plant "flexible_joint_varying_stiffness" = FlexibleJointVaryingStiffness<f64>,
+    summary: "one-link FJR with joint stiffness k(t) = k (1 + stiffness_amplitude sin(stiffness_frequency t))",
+    example: FlexibleJointVaryingStiffness {
+        params: ismh_plants::VaryingStiffnessParameters::<f64>::paper_with_variation()
+    },
+    {
+        fn dims(&self) -> Dims {
+            FJR_DIMS
+        }
+        fn family(&self) -> &'static str {
+            "flexible_joint"
+        }
+        fn validate(&self) -> Result<()> {
+            self.params.validate("plant")
+        }
+        fn build(&self) -> Result<Box<dyn Any + Send>> {
+            Ok(boxed_plant(FlexibleJointVaryingStiffness::new(
+                self.params,
+            )?))
+        }
+    }
+}
+
+// ---------------------------------------------------------------- controllers
+
+plugin! {
+    Controller "ismh_cart_pole" = IsmhCartPoleParams,
+    summary: "ISM + nonlinear H-infinity regulator for the cart-pole about the upright (Riccati storage)",
+    example: IsmhCartPoleParams::default_design(),
+    {
+        fn dims(&self) -> Dims {
+            CART_POLE_DIMS
+        }
+        fn plant_family(&self) -> Option<&'static str> {
+            Some("cart_pole")
+        }
+        fn validate(&self) -> Result<()> {
+            IsmhCartPoleParams::validate(self)
+        }
+        fn units(&self) -> (Vec<String>, String) {
+            units(&["m", "rad", "m/s", "rad/s"], "")
+        }
+        fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+            IsmhCartPoleParams::conditions(self, bounds.matched, bounds.unmatched)
+        }
+        fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+            simulate_static(plant, self.build()?, setup)
+        }
+    }
+}
+
+plugin! {
+    Controller "ismh_arm2" = IsmhArmParams<2, 8>,
+    summary: "multi-input ISM + nonlinear H-infinity set-point controller for the two-link arm \
+     (motor PD + gravity compensation, Riccati storage)",
+    example: IsmhArmParams::<2, 8>::default_design(),
+    {
+        fn dims(&self) -> Dims {
+            ARM2_DIMS
+        }
+        fn plant_family(&self) -> Option<&'static str> {
+            Some("flexible_arm2")
+        }
+        fn validate(&self) -> Result<()> {
+            IsmhArmParams::validate(self)
+        }
+        fn units(&self) -> (Vec<String>, String) {
+            units(
+                &[
+                    "rad", "rad", "rad/s", "rad/s", "rad", "rad", "rad/s", "rad/s",
+                ],
+                "rad/s",
+            )
+        }
+        fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+            IsmhArmParams::conditions(self, bounds.matched, bounds.unmatched)
+        }
+        fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+            simulate_static(plant, self.build()?, setup)
+        }
+    }
+}
+
+plugin! {
+    Controller "ismh_fjr_varying" = IsmhFjrVaryingParams,
+    summary: "iSMH tracking controller for the varying-stiffness FJR: backstepping with k(t), ISM, \
      H-infinity from the periodic storage V = x'X(t)x",
-    IsmhFjrVaryingParams::default_design()
-);
+    example: IsmhFjrVaryingParams::default_design(),
+    {
+        fn dims(&self) -> Dims {
+            FJR_DIMS
+        }
+        fn plant_family(&self) -> Option<&'static str> {
+            Some("flexible_joint")
+        }
+        fn validate(&self) -> Result<()> {
+            IsmhFjrVaryingParams::validate(self)
+        }
+        fn needs_reference(&self) -> bool {
+            true
+        }
+        fn units(&self) -> (Vec<String>, String) {
+            units(&["rad", "rad/s", "rad", "rad/s"], "rad/s")
+        }
+        fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+            IsmhFjrVaryingParams::conditions(self, bounds.matched, bounds.unmatched)
+        }
+        fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
+            let reference = reference_for(&setup, "ismh_fjr_varying")?;
+            if self.time_varying_storage {
+                simulate_static(plant, self.build(reference)?, setup)
+            } else {
+                simulate_static(plant, self.build_frozen(reference)?, setup)
+            }
+        }
+    }
+}
