@@ -2,6 +2,18 @@
 
 use thiserror::Error;
 
+/// A number as a reader wants it in a message: plain where that is short, in exponent
+/// form for very small or very large magnitudes (Rust's `{}` prints 1e-300 with 300
+/// zeros).
+pub fn readable(v: f64) -> String {
+    let a = v.abs();
+    if v != 0.0 && v.is_finite() && !(1e-4..1e15).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// Result alias of the core crate.
 pub type Result<T, E = Error> = core::result::Result<T, E>;
 
@@ -12,7 +24,7 @@ pub type Result<T, E = Error> = core::result::Result<T, E>;
 #[non_exhaustive]
 pub enum Error {
     /// A parameter is non-finite or outside its valid range.
-    #[error("parameter `{name}` = {value} is invalid: it must be {expected}")]
+    #[error("parameter `{name}` = {} is invalid: it must be {expected}", readable(*.value))]
     InvalidParameter {
         /// Parameter name as the user wrote it (e.g. `plant.J`).
         name: String,
@@ -69,8 +81,8 @@ pub enum Error {
     },
     /// A state component left the bound set for the run.
     #[error(
-        "state bound exceeded at t = {t}: |{what}| = {value} > {bound}, state = {state}; the \
-         closed loop is leaving its intended region — check the gains, or raise \
+        "state bound exceeded at t = {t}: {what} = {value}, |{what}| > {bound}, state = \
+         {state}; the closed loop is leaving its intended region — check the gains, or raise \
          simulation.state_bound"
     )]
     BoundExceeded {

@@ -131,9 +131,52 @@ pub fn write_json(path: &Path, value: &Value) -> Result<()> {
 /// Writes a run's files into `dir`: `trajectory.csv`, `metrics.json` (with the failure,
 /// if any), `conditions.json`, and `overview.svg/png` unless `plots` is false.
 ///
+/// The folder is written whole or not at all: the files go into a hidden staging folder
+/// beside `dir`, which replaces `dir` only once every file is written. A failed write
+/// (a full disk) leaves the previous `dir` as it was and no staging folder; files of an
+/// earlier run never stand beside the new ones.
+///
 /// # Errors
 /// I/O errors naming the file; plotting errors.
 pub fn write_run(
+    dir: &Path,
+    loaded: &LoadedScenario,
+    run: &DynRun,
+    plots: bool,
+) -> Result<Vec<PathBuf>> {
+    let name = dir
+        .file_name()
+        .map_or_else(|| "run".into(), |n| n.to_string_lossy().into_owned());
+    let staging = dir.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+    let retired = dir.with_file_name(format!(".{name}.replaced-{}", std::process::id()));
+    let _ = fs::remove_dir_all(&staging);
+    let written = write_run_files(&staging, loaded, run, plots);
+    let files = match written {
+        Ok(files) => files,
+        Err(e) => {
+            let _ = fs::remove_dir_all(&staging);
+            return Err(e);
+        }
+    };
+    if dir.exists() {
+        fs::rename(dir, &retired).map_err(CliError::io(IoAction::Write, dir))?;
+    }
+    if let Err(source) = fs::rename(&staging, dir) {
+        let _ = fs::rename(&retired, dir);
+        let _ = fs::remove_dir_all(&staging);
+        return Err(CliError::io(IoAction::Write, dir)(source));
+    }
+    let _ = fs::remove_dir_all(&retired);
+    Ok(files
+        .into_iter()
+        .map(|f| {
+            f.strip_prefix(&staging)
+                .map_or(f.clone(), |rel| dir.join(rel))
+        })
+        .collect())
+}
+
+fn write_run_files(
     dir: &Path,
     loaded: &LoadedScenario,
     run: &DynRun,

@@ -222,6 +222,16 @@ where
             found: setup.initial_state.len(),
         });
     };
+    if setup.dry_run {
+        return Ok(DynRun {
+            controller: controller.name().to_string(),
+            columns: Vec::new(),
+            data: Vec::new(),
+            metrics: Metrics::default(),
+            naming: setup.naming,
+            failure: None,
+        });
+    }
     let naming = setup.naming.clone();
     let options = setup.options.clone();
     let progress = setup.progress;

@@ -40,6 +40,18 @@ pub enum CliError {
         /// What is wrong, naming the parameter.
         source: ismh::Error,
     },
+    /// A scenario parses but a value in it is unusable, at a known place of the file.
+    #[error("{}:{line}:{column}: {source}", path.display())]
+    ScenarioAt {
+        /// The file.
+        path: PathBuf,
+        /// Line of the key (1-based).
+        line: usize,
+        /// Column of the key (1-based).
+        column: usize,
+        /// What is wrong, naming the parameter.
+        source: ismh::Error,
+    },
     /// A run stopped before its end time.
     #[error("{}: run failed: {source}", path.display())]
     RunFailed {
@@ -133,7 +145,8 @@ impl CliError {
             | CliError::Core(ismh::Error::Config(_))
             | CliError::Usage(_)
             | CliError::Parse { .. }
-            | CliError::Scenario { .. } => 2,
+            | CliError::Scenario { .. }
+            | CliError::ScenarioAt { .. } => 2,
             CliError::Io { action, .. } if action.is_bad_input() => 2,
             _ => 1,
         }

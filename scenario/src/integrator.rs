@@ -95,6 +95,19 @@ impl IntegratorSpec {
             .map(|_| ()))
     }
 
+    /// The most steps a run over `span` seconds may take, the setting that decides it
+    /// and its value: span/step for a fixed-step method, `max_steps` for an adaptive one.
+    pub fn step_budget(&self, span: f64) -> (f64, &'static str, f64) {
+        match (self, self.fixed_step()) {
+            (IntegratorSpec::Dopri5(d), _) => {
+                let n = d.max_steps as f64;
+                (n, "integrator.max_steps", n)
+            }
+            (_, Some(step)) => (span / step, "integrator.step", step),
+            (_, None) => (0.0, "integrator", 0.0),
+        }
+    }
+
     /// The fixed step size of a fixed-step method, `None` for an adaptive one.
     pub fn fixed_step(&self) -> Option<f64> {
         match self {

@@ -14,6 +14,8 @@ pub mod builtin;
 pub mod dynrun;
 pub mod error;
 pub mod integrator;
+pub mod limits;
+pub mod locate;
 pub mod registry;
 pub mod scenario;
 

@@ -133,6 +133,10 @@ pub struct RunSetup<'a> {
     pub naming: crate::dynrun::MetricNaming,
     /// Called with the simulated time after each output sample.
     pub progress: Option<Progress>,
+    /// Build everything (controller design, signals, simulator set-up) and integrate
+    /// nothing: the returned run is empty. `check` uses it so that it meets every
+    /// set-up error a run would meet.
+    pub dry_run: bool,
 }
 
 /// A progress callback: called with the simulated time after each output sample.
@@ -223,6 +227,11 @@ pub trait SignalPlugin: Debug + Send + Sync {
     /// # Errors
     /// Invalid parameters.
     fn build(&self) -> Result<BoxedSignal<f64>>;
+    /// How many elementary signals it sums (1, or the terms of a sum), for the resource
+    /// bounds of [`crate::limits`].
+    fn terms(&self) -> usize {
+        1
+    }
 }
 
 /// The roles a plugin can play.

@@ -52,14 +52,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynrun::{DynRun, MetricNaming};
 use crate::integrator::IntegratorSpec;
+use crate::limits::{Demand, Limits};
 use crate::registry::{
     ControllerPlugin, Dims, DisturbanceBounds, PlantPlugin, ReferencePlugin, RunSetup, SignalPlugin,
 };
 use crate::{CliError, IoAction, Result};
-
-/// The most steps a fixed-step scenario may take (a guard against a step of 10⁻³⁰⁰ making
-/// a run that never ends).
-pub const MAX_FIXED_STEPS: f64 = 1e10;
 
 /// Free-form description of a scenario.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -242,6 +239,9 @@ pub struct Scenario {
     /// Disturbances.
     #[serde(default)]
     pub disturbances: Disturbances,
+    /// Resource bounds (default: [`Limits::default`]; see [`crate::limits`]).
+    #[serde(default, skip_serializing_if = "Limits::is_default")]
+    pub limits: Limits,
 }
 
 /// What `check` found: dimensions and gain conditions.
@@ -293,6 +293,10 @@ impl Scenario {
         };
         let mut scenario = parsed.map_err(|message| {
             let mut message = message.trim_end().to_string();
+            if let Some(hint) = field_hint(&message, text, text, format) {
+                message.push('\n');
+                message.push_str(&hint);
+            }
             if let Some(hint) = diagnose_types(text, format) {
                 message.push('\n');
                 message.push_str(&hint);
@@ -331,8 +335,23 @@ impl Scenario {
         for (key, value) in overrides {
             set_dotted(&mut table, key, value.clone()).map_err(parse_error)?;
         }
-        let text = toml::to_string(&table).map_err(|e| parse_error(e.to_string()))?;
-        Scenario::parse(&text, Format::Toml, path)
+        let resolved = toml::to_string(&table).map_err(|e| parse_error(e.to_string()))?;
+        Scenario::parse(&resolved, Format::Toml, path).map_err(|e| match e {
+            // The parser's lines are those of the resolved document: say where the field
+            // is in the file instead.
+            CliError::Parse { message, .. } => {
+                let reason = message
+                    .lines()
+                    .filter(|l| !l.trim_start().starts_with('|') && !l.contains("parse error"))
+                    .filter(|l| !l.trim().is_empty())
+                    .collect::<Vec<_>>()
+                    .join("\n");
+                let place = field_hint(&message, &resolved, text, Format::Toml)
+                    .unwrap_or_else(|| "(in the scenario with the overrides applied)".into());
+                parse_error(format!("{reason}\n{place}"))
+            }
+            other => other,
+        })
     }
 
     /// Reads and parses a scenario file (`.toml` or `.json`).
@@ -340,6 +359,15 @@ impl Scenario {
     /// # Errors
     /// Unreadable file, text that is not UTF-8, syntax or schema errors.
     pub fn load(path: &Path) -> Result<Scenario> {
+        Scenario::load_with_text(path).map(|(scenario, _, _)| scenario)
+    }
+
+    /// [`Scenario::load`], also returning the file's text and format (for locating the
+    /// key an error names).
+    ///
+    /// # Errors
+    /// As [`Scenario::load`].
+    pub fn load_with_text(path: &Path) -> Result<(Scenario, String, Format)> {
         let format = Format::of(path)?;
         let bytes = std::fs::read(path).map_err(CliError::io(IoAction::ReadScenario, path))?;
         let text = String::from_utf8(bytes).map_err(|e| CliError::Parse {
@@ -349,7 +377,13 @@ impl Scenario {
                 e.utf8_error().valid_up_to()
             ),
         })?;
-        Scenario::parse(&text, format, path)
+        // A byte-order mark is not part of the text, in either format.
+        let text = text
+            .strip_prefix('\u{feff}')
+            .map(str::to_string)
+            .unwrap_or(text);
+        let scenario = Scenario::parse(&text, format, path)?;
+        Ok((scenario, text, format))
     }
 
     /// The scenario as TOML text.
@@ -399,8 +433,93 @@ impl Scenario {
         })
     }
 
-    /// Validates everything without running: settings, parameter ranges, dimensions,
-    /// disturbance counts, and the controller's gain conditions.
+    /// An error of the controller's design named as the file names it: a parameter the
+    /// design calls `hinf.gamma` is the file's `controller.gamma` when the controller's
+    /// table has a `gamma`, else `controller.hinf.gamma`. Names that already start with a
+    /// section of the file are kept.
+    fn in_file_terms(&self, error: Error) -> Error {
+        const SECTIONS: [&str; 9] = [
+            "metadata",
+            "simulation",
+            "actuator",
+            "plant",
+            "controller",
+            "integrator",
+            "reference",
+            "disturbances",
+            "limits",
+        ];
+        match error {
+            Error::InvalidParameter {
+                name,
+                value,
+                expected,
+            } if !SECTIONS.contains(&name.split(['.', '[']).next().unwrap_or("")) => {
+                let field = name.rsplit('.').next().unwrap_or(&name);
+                let has_field = serde_json::to_value(&self.controller)
+                    .ok()
+                    .is_some_and(|v| v.get(field).is_some());
+                let name = if has_field {
+                    format!("controller.{field}")
+                } else {
+                    format!("controller.{name}")
+                };
+                Error::InvalidParameter {
+                    name,
+                    value,
+                    expected,
+                }
+            }
+            other => other,
+        }
+    }
+
+    /// What a run of this scenario would take: steps or samples, recorded samples and
+    /// columns, signal terms, text (for [`Limits::admit`]).
+    ///
+    /// # Errors
+    /// Settings from which the demand cannot be estimated (checked by `check` first).
+    pub fn demand(&self) -> ismh::Result<Demand> {
+        let span = self.simulation.end - self.simulation.start;
+        let mut steps = self.integrator.step_budget(span);
+        if let ControllerMode::Sampled { period } = self.simulation.mode {
+            let samples = span / period;
+            if samples > steps.0 || samples.is_nan() {
+                steps = (samples, "simulation.mode.period", period);
+            }
+        }
+        let dims = self.plant.dims();
+        let (n, m, p) = (
+            dims.states as f64,
+            dims.inputs as f64,
+            dims.unmatched as f64,
+        );
+        let signal_terms = self
+            .disturbances
+            .matched
+            .iter()
+            .chain(&self.disturbances.unmatched)
+            .map(|s| s.terms() as f64)
+            .sum();
+        Ok(Demand {
+            steps,
+            samples: span / self.simulation.output_interval + 2.0,
+            output_interval: self.simulation.output_interval,
+            columns: 2.0 + 2.0 * n + 6.0 * m + p,
+            signal_terms,
+            text_bytes: self
+                .metadata
+                .name
+                .len()
+                .max(self.metadata.description.len()) as f64,
+        })
+    }
+
+    /// Validates everything without running: settings, parameter ranges, resource
+    /// bounds, dimensions, disturbance counts, the controller's gain conditions — and
+    /// then builds everything a run builds (plant, controller design, signals, the
+    /// simulator's set-up) without integrating, so that every set-up error `run` would
+    /// meet, `check` meets first.
     ///
     /// # Errors
     /// The first problem, naming the parameter.
@@ -408,22 +527,39 @@ impl Scenario {
         let options = self.options()?;
         options.validate()?;
         self.plant.validate()?;
-        self.controller.validate()?;
+        self.controller
+            .validate()
+            .map_err(|e| self.in_file_terms(e))?;
         self.integrator.validate()?;
-        let fixed_step = self.integrator.fixed_step();
-        if let Some(step) = fixed_step {
-            let steps = (options.end - options.start) / step;
-            if steps > MAX_FIXED_STEPS {
+        if let Some(step) = self.integrator.fixed_step() {
+            let interval = self.simulation.output_interval;
+            if step > interval {
                 return Err(Error::invalid(
                     "integrator.step",
                     step,
                     format!(
-                        "large enough for at most {MAX_FIXED_STEPS:e} steps over the run \
-                         ({steps:.3e} requested): raise it or shorten the run"
+                        "at most simulation.output_interval = {} (a longer step would be \
+                         cut to it): lower the step or raise the output interval",
+                        ismh::error::readable(interval)
                     ),
                 ));
             }
+            if let ControllerMode::Sampled { period } = self.simulation.mode {
+                if step > period {
+                    return Err(Error::invalid(
+                        "integrator.step",
+                        step,
+                        format!(
+                            "at most the sampling period simulation.mode.period = {} (the \
+                             plant is integrated between samples): lower the step",
+                            ismh::error::readable(period)
+                        ),
+                    ));
+                }
+            }
         }
+        self.limits.validate()?;
+        self.limits.admit(&self.demand()?)?;
         if let Some(family) = self.controller.plant_family() {
             if self.plant.family() != family {
                 return Err(Error::Config(format!(
@@ -494,6 +630,9 @@ impl Scenario {
         }
         let bounds = self.bounds()?;
         let conditions = self.controller.conditions(bounds)?;
+        self.controller
+            .simulate(self.plant.build()?, self.setup(None, true)?)
+            .map_err(|e| self.in_file_terms(e))?;
         Ok(CheckReport {
             dims,
             bounds,
@@ -508,29 +647,77 @@ impl Scenario {
     /// Anything [`Scenario::check`] rejects.
     pub fn run(&self, progress: Option<crate::registry::Progress>) -> ismh::Result<DynRun> {
         self.check()?;
-        let plant = self.plant.build()?;
-        let setup = RunSetup {
+        self.controller
+            .simulate(self.plant.build()?, self.setup(progress, false)?)
+    }
+
+    /// What the controller needs to run this scenario; `dry_run` builds everything and
+    /// integrates nothing (for [`Scenario::check`]).
+    fn setup(
+        &self,
+        progress: Option<crate::registry::Progress>,
+        dry_run: bool,
+    ) -> ismh::Result<RunSetup<'_>> {
+        let (error_units, sliding_unit) = self.controller.units();
+        Ok(RunSetup {
             reference: self.reference.as_deref(),
             matched: &self.disturbances.matched,
             unmatched: &self.disturbances.unmatched,
             integrator: &self.integrator,
             options: self.options()?,
             initial_state: &self.simulation.initial_state,
-            naming: {
-                let (error_units, sliding_unit) = self.controller.units();
-                MetricNaming {
-                    errors: Vec::new(),
-                    command: self.actuator.name.clone(),
-                    symbol: self.actuator.symbol.clone(),
-                    limit: self.actuator.limit,
-                    error_units,
-                    sliding_unit,
-                    command_unit: self.actuator.unit.clone(),
-                }
+            naming: MetricNaming {
+                errors: Vec::new(),
+                command: self.actuator.name.clone(),
+                symbol: self.actuator.symbol.clone(),
+                limit: self.actuator.limit,
+                error_units,
+                sliding_unit,
+                command_unit: self.actuator.unit.clone(),
             },
             progress,
-        };
-        self.controller.simulate(plant, setup)
+            dry_run,
+        })
+    }
+}
+
+/// For a parser message about an unknown field of a table ("at line N" pointing at the
+/// table's header in `parsed`), where that field is written in `original`.
+fn field_hint(message: &str, parsed: &str, original: &str, format: Format) -> Option<String> {
+    let field = message.split("unknown field `").nth(1)?.split('`').next()?;
+    let table = match format {
+        Format::Toml => {
+            let line: usize = message
+                .split("at line ")
+                .nth(1)?
+                .split(',')
+                .next()?
+                .parse()
+                .ok()?;
+            let header = parsed.lines().nth(line.checked_sub(1)?)?.trim();
+            let inner = header.trim_start_matches('[').trim_end_matches(']');
+            (header.starts_with('[') && !inner.is_empty()).then(|| inner.to_string())?
+        }
+        Format::Json => String::new(),
+    };
+    let key = if table.is_empty() {
+        field.to_string()
+    } else {
+        format!("{table}.{field}")
+    };
+    let (line, column) = crate::locate::locate(original, format, &key)?;
+    Some(format!(
+        "(the field `{field}` is at line {line}, column {column})"
+    ))
+}
+
+/// The key path an error of the core names, if any (`controller.gamma`,
+/// `simulation.initial_state`).
+fn key_of(error: &Error) -> Option<&str> {
+    match error {
+        Error::InvalidParameter { name, .. } => Some(name),
+        Error::DimensionMismatch { what, .. } => what.split_whitespace().next(),
+        _ => None,
     }
 }
 
@@ -698,10 +885,20 @@ pub fn load_all(paths: &[PathBuf]) -> Result<Vec<LoadedScenario>> {
     paths
         .iter()
         .map(|path| {
-            let scenario = Scenario::load(path)?;
-            let report = scenario.check().map_err(|source| CliError::Scenario {
-                path: path.clone(),
-                source,
+            let (scenario, text, format) = Scenario::load_with_text(path)?;
+            let report = scenario.check().map_err(|source| {
+                match key_of(&source).and_then(|key| crate::locate::locate(&text, format, key)) {
+                    Some((line, column)) => CliError::ScenarioAt {
+                        path: path.clone(),
+                        line,
+                        column,
+                        source,
+                    },
+                    None => CliError::Scenario {
+                        path: path.clone(),
+                        source,
+                    },
+                }
             })?;
             Ok(LoadedScenario {
                 path: path.clone(),

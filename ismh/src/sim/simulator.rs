@@ -33,8 +33,17 @@ use crate::sim::state::{Augmented, OdeState};
 pub const MAX_OUTPUT_SAMPLES: f64 = 1e8;
 
 /// How the controller is executed.
+///
+/// In files: `{ type = "continuous" }` or `{ type = "sampled", period = 1e-4 }`; a key
+/// the variant does not have is refused.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(
+    tag = "type",
+    rename_all = "snake_case",
+    deny_unknown_fields,
+    from = "ControllerModeFile<T>",
+    bound(deserialize = "T: Deserialize<'de>")
+)]
 pub enum ControllerMode<T> {
     /// Evaluated inside every right-hand-side call; its state is integrated with the plant.
     #[default]
@@ -44,6 +53,24 @@ pub enum ControllerMode<T> {
         /// Sample period Ts > 0.
         period: T,
     },
+}
+
+/// The file form of [`ControllerMode`]: every variant a table, so that serde refuses keys
+/// a variant does not have.
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum ControllerModeFile<T> {
+    Continuous {},
+    Sampled { period: T },
+}
+
+impl<T> From<ControllerModeFile<T>> for ControllerMode<T> {
+    fn from(m: ControllerModeFile<T>) -> Self {
+        match m {
+            ControllerModeFile::Continuous {} => ControllerMode::Continuous,
+            ControllerModeFile::Sampled { period } => ControllerMode::Sampled { period },
+        }
+    }
 }
 
 /// Run settings.

@@ -12,8 +12,17 @@ use crate::error::{Error, Result};
 use crate::scalar::{sgn, Scalar};
 
 /// The shape φ of the switching law.
+///
+/// In files: `{ type = "sign" }`, `{ type = "tanh", width = 0.01 }`, …; a key the variant
+/// does not have (`{ type = "sign", width = 0.05 }`) is refused.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(
+    tag = "type",
+    rename_all = "snake_case",
+    deny_unknown_fields,
+    from = "SwitchingFunctionFile<T>",
+    bound(deserialize = "T: Deserialize<'de>")
+)]
 pub enum SwitchingFunction<T> {
     /// φ(ξ) = sgn(ξ) componentwise: the corrected law of spec §2.
     Sign,
@@ -32,6 +41,30 @@ pub enum SwitchingFunction<T> {
     /// The paper's printed law \[10\]: φ = sgn(s), ignoring the sign of DB. Wrong whenever
     /// DB is not positive definite (erratum E1); offered only to reproduce that error.
     PaperLiteralSignOfS,
+}
+
+/// The file form of [`SwitchingFunction`]: every variant a table, so that serde refuses
+/// keys a variant does not have (it ignores them on unit variants).
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum SwitchingFunctionFile<T> {
+    Sign {},
+    UnitVector {},
+    Saturation { width: T },
+    Tanh { width: T },
+    PaperLiteralSignOfS {},
+}
+
+impl<T> From<SwitchingFunctionFile<T>> for SwitchingFunction<T> {
+    fn from(f: SwitchingFunctionFile<T>) -> Self {
+        match f {
+            SwitchingFunctionFile::Sign {} => SwitchingFunction::Sign,
+            SwitchingFunctionFile::UnitVector {} => SwitchingFunction::UnitVector,
+            SwitchingFunctionFile::Saturation { width } => SwitchingFunction::Saturation { width },
+            SwitchingFunctionFile::Tanh { width } => SwitchingFunction::Tanh { width },
+            SwitchingFunctionFile::PaperLiteralSignOfS {} => SwitchingFunction::PaperLiteralSignOfS,
+        }
+    }
 }
 
 /// u1 = −Γ φ(ξ) with a diagonal gain Γ (spec §2).

@@ -184,6 +184,9 @@ plugin! {
                 .collect::<Result<_>>()?;
             Ok(Box::new(SignalSum { terms }))
         }
+        fn terms(&self) -> usize {
+            self.terms.iter().map(|t| t.terms()).sum()
+        }
     }
 }
 
