@@ -1,0 +1,148 @@
+//! The certificate section of the `reproduce` report, as markdown.
+
+use std::fmt::Write as _;
+
+use ismh_controllers::DerivativeModel;
+
+use super::render::{fmt_g, model_name, opt};
+use super::{HinfReport, ScenarioCertificate};
+
+/// The "H∞ certificate and L2 gains" section of the `reproduce` report for several
+/// certified scenarios (label, certificate), as markdown.
+pub fn markdown_section(certs: &[(&str, &ScenarioCertificate)]) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "## H∞ certificate and L2 gains\n");
+    let _ = writeln!(
+        md,
+        "From `ismh certify` (module `certify`). z = (u0, ρx) with ρ = 1. *Certified*: the \
+         smallest γ for which the corrected [43]–[47] give H ≤ 0, over the free β2, β5 and ε \
+         → 0⁺, by the exact test and by the paper's sufficient [49]; it is a statement about \
+         the exact, ideal-sliding error system [35]–[36]. *True*: the H∞ norm of the linear \
+         closed loop on the sliding manifold (Hamiltonian iteration, checked by a frequency \
+         sweep), for exact derivatives and for the nominal derivatives the realisable \
+         controller uses (then the controller runs a different linear system in (x1, x2, \
+         x3, x̂4)). *Empirical*: γ̂ = ‖z‖₂/‖w_u‖₂ simulated from rest with q_d = 0 and w_m = \
+         0, with each scenario's own controller (its derivative model, Γ and switching \
+         law){}; 'run' is over the whole run from x(0) = 0, 'steady' over the last whole \
+         periods of a sine at the peak frequency of the matching model.\n",
+        certs
+            .iter()
+            .find_map(|(_, c)| c.hinf.as_ref())
+            .map_or_else(String::new, |h| {
+                let step = h.options.step.map_or_else(
+                    || "the scenario's integrator".to_string(),
+                    |s| format!("RK4 at h = {s:e} s"),
+                );
+                format!(
+                    ", {step}, the peak sine for {} periods with the last {} as the window, \
+                     the other runs {} s",
+                    h.options.periods, h.options.window_periods, h.options.horizon
+                )
+            })
+    );
+    let _ = writeln!(
+        md,
+        "| | {} |\n|---|{}",
+        certs
+            .iter()
+            .map(|(l, _)| l.to_string())
+            .collect::<Vec<_>>()
+            .join(" | "),
+        "---:|".repeat(certs.len())
+    );
+    let row = |md: &mut String, label: &str, f: &dyn Fn(&HinfReport) -> String| {
+        let cells: Vec<String> = certs
+            .iter()
+            .map(|(_, c)| c.hinf.as_ref().map_or_else(|| "—".to_string(), f))
+            .collect();
+        let _ = writeln!(md, "| {label} | {} |", cells.join(" | "));
+    };
+    let tg = |h: &HinfReport, d: DerivativeModel, on: bool| {
+        h.true_gain(d, on).map_or_else(
+            || "—".to_string(),
+            |g| format!("{} (at {:.3} rad/s)", fmt_g(g.value), g.peak_frequency),
+        )
+    };
+    row(&mut md, "certified γ, exact test", &|h| {
+        opt(h.exact.smallest_gamma)
+    });
+    row(&mut md, "certified γ, paper's [49]", &|h| {
+        opt(h.paper49.smallest_gamma)
+    });
+    row(&mut md, "ρ range with a certificate (exact test)", &|h| {
+        format!("ρ < {}", fmt_g(h.exact.feasible_rho_limit))
+    });
+    row(&mut md, "true gain, exact derivatives, with u0", &|h| {
+        tg(h, DerivativeModel::Exact, true)
+    });
+    row(&mut md, "true gain, exact derivatives, u0 off", &|h| {
+        tg(h, DerivativeModel::Exact, false)
+    });
+    row(&mut md, "true gain, nominal derivatives, with u0", &|h| {
+        tg(h, DerivativeModel::Nominal, true)
+    });
+    row(&mut md, "true gain, nominal derivatives, u0 off", &|h| {
+        tg(h, DerivativeModel::Nominal, false)
+    });
+    row(
+        &mut md,
+        "derivative model of the simulated controller",
+        &|h| model_name(h.derivatives).to_string(),
+    );
+    for (on, label) in [(true, "with u0"), (false, "u0 off")] {
+        row(
+            &mut md,
+            &format!("empirical γ̂, sine at the peak, steady state, {label}"),
+            &|h| opt(h.peak_run(on).and_then(|e| e.steady_gamma_hat)),
+        );
+        row(
+            &mut md,
+            &format!("largest empirical γ̂ over the runs from rest, {label}"),
+            &|h| {
+                let best = h
+                    .empirical
+                    .iter()
+                    .filter(|e| e.hinf_on == on)
+                    .max_by(|a, b| a.gamma_hat.total_cmp(&b.gamma_hat));
+                best.map_or_else(
+                    || "—".to_string(),
+                    |e| format!("{} ({})", fmt_g(e.gamma_hat), e.signal),
+                )
+            },
+        );
+    }
+    let _ = writeln!(md);
+    for (label, c) in certs {
+        let Some(h) = &c.hinf else { continue };
+        if let (Some(e), Some(ex), Some(no)) = (
+            h.exact.smallest_gamma,
+            h.true_gain(DerivativeModel::Exact, true),
+            h.true_gain(DerivativeModel::Nominal, true),
+        ) {
+            let _ = writeln!(
+                md,
+                "* {label}: the certified γ = {} {} the true gain {} of the exact model \
+                 (margin {}), {} the {} of the nominal-derivative system the controller \
+                 actually runs{}",
+                fmt_g(e),
+                if ex.value <= e {
+                    "bounds"
+                } else {
+                    "does NOT bound"
+                },
+                fmt_g(ex.value),
+                fmt_g(e - ex.value),
+                if no.value <= e { "and also" } else { "but not" },
+                fmt_g(no.value),
+                if no.value <= e {
+                    "."
+                } else {
+                    ": for the realisable controller the certificate guarantees nothing."
+                }
+            );
+        }
+        let _ = writeln!(md, "* {label}: {}", h.e8.statement);
+    }
+    let _ = writeln!(md);
+    md
+}

@@ -1,0 +1,88 @@
+//! The settings of [`certify`](super::certify).
+
+use serde::Serialize;
+
+use ismh_scenario::{CliError, Result};
+
+/// Settings of [`certify`](super::certify).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CertifyOptions {
+    /// Output weight ρ of z = (u0, ρx); `None`: the scenario's
+    /// `simulation.output_weight`.
+    pub rho: Option<f64>,
+    /// Penalty ε of F = ε‖x‖² at which the certificate of the scenario's own
+    /// (γ, β2, β5) is evaluated (default 0.05, the certificate specification's feasible
+    /// point). The γ searches do not use it (they take ε → 0⁺).
+    pub epsilon: f64,
+    /// Run the simulations (the empirical γ̂); without them only the analysis is done.
+    pub simulate: bool,
+    /// Integration step of the simulations: RK4 at this step replaces the scenario's
+    /// integrator. `None` keeps the scenario's integrator (the paper's RK4 at 10⁻⁵ s).
+    /// With the sign law the chattering of u1 adds O((β4/(2J))·hΓ/J)² to ‖z‖², so a
+    /// coarse step raises γ̂ slightly; RK4 needs h·|λ_max| < 2.78 (λ_max ≈ −6.3·10³ s⁻¹
+    /// for the paper's gains, erratum E3).
+    pub step: Option<f64>,
+    /// Length of the runs with a sine at the peak frequency, in periods (default 20).
+    pub periods: u32,
+    /// Whole periods at the end of those runs over which the steady-state gain is
+    /// measured (default 10).
+    pub window_periods: u32,
+    /// Length of the other runs in seconds (default 6).
+    pub horizon: f64,
+    /// Seed of the band-limited noise (default 1).
+    pub noise_seed: u64,
+}
+
+impl Default for CertifyOptions {
+    fn default() -> Self {
+        CertifyOptions {
+            rho: None,
+            epsilon: 0.05,
+            simulate: true,
+            step: None,
+            periods: 20,
+            window_periods: 10,
+            horizon: 6.0,
+            noise_seed: 1,
+        }
+    }
+}
+
+impl CertifyOptions {
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`CliError::Usage`] naming the setting (`--rho`, `--epsilon`, `--step`, …).
+    pub fn validate(&self) -> Result<()> {
+        let bad = |what: &str, v: f64, want: &str| {
+            Err(CliError::Usage(format!(
+                "certify: {what} = {v} is invalid: it must be {want}"
+            )))
+        };
+        if let Some(r) = self.rho {
+            if !(r.is_finite() && r > 0.0) {
+                return bad("--rho", r, "finite and > 0 (the weight ρ of z = (u0, ρx))");
+            }
+        }
+        if !self.epsilon.is_finite() {
+            return bad("--epsilon", self.epsilon, "finite");
+        }
+        if let Some(h) = self.step {
+            if !(h.is_finite() && h > 0.0) {
+                return bad("--step", h, "finite and > 0 (seconds)");
+            }
+        }
+        if self.periods < 2 || self.window_periods == 0 || self.window_periods > self.periods / 2 {
+            return Err(CliError::Usage(format!(
+                "certify: periods = {} and window_periods = {} are invalid: need periods ≥ 2 \
+                 and 1 ≤ window_periods ≤ periods/2 (the window must start after the \
+                 transient)",
+                self.periods, self.window_periods
+            )));
+        }
+        if !(self.horizon.is_finite() && self.horizon > 0.0) {
+            return bad("horizon", self.horizon, "finite and > 0 (seconds)");
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,217 @@
+//! The certificate as text (what `ismh certify` prints).
+
+use std::fmt::Write as _;
+
+use ismh_controllers::certificate::CertificateTest;
+use ismh_controllers::DerivativeModel;
+
+use super::{HinfReport, ScenarioCertificate};
+
+/// A number with 7 significant digits (trailing zeros dropped), in exponent form when
+/// very small or very large.
+pub(super) fn fmt_g(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let magnitude = v.abs().log10().floor();
+    if !(-3.0..6.0).contains(&magnitude) {
+        return format!("{v:.6e}");
+    }
+    let decimals = (6.0 - magnitude).max(0.0) as usize;
+    let text = format!("{v:.decimals$}");
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text
+    }
+}
+
+pub(super) fn model_name(d: DerivativeModel) -> &'static str {
+    match d {
+        DerivativeModel::Exact => "exact",
+        DerivativeModel::Nominal => "nominal",
+    }
+}
+
+pub(super) fn opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "—".to_string(), fmt_g)
+}
+
+/// The certificate as readable text (what `ismh certify` prints).
+pub fn render_text(cert: &ScenarioCertificate) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{} — {} (controller `{}`; W_m = {}, W_u = {})",
+        cert.scenario.display(),
+        cert.name,
+        cert.controller,
+        fmt_g(cert.bounds.matched),
+        fmt_g(cert.bounds.unmatched)
+    );
+    let _ = writeln!(out, "\nGain conditions:");
+    for c in &cert.conditions {
+        let _ = writeln!(
+            out,
+            "  {} {}: {} {} {} (margin {})",
+            if c.holds { "holds   " } else { "VIOLATED" },
+            c.statement,
+            fmt_g(c.actual),
+            if c.holds { ">" } else { "≤" },
+            fmt_g(c.required),
+            fmt_g(c.margin)
+        );
+    }
+    if let Some(h) = &cert.hinf {
+        render_hinf(&mut out, h);
+    }
+    let _ = writeln!(out, "\nFindings:");
+    for f in &cert.findings {
+        let _ = writeln!(out, "  * {f}");
+    }
+    out
+}
+
+fn render_hinf(out: &mut String, h: &HinfReport) {
+    let p = &h.point;
+    let _ = writeln!(
+        out,
+        "\nH∞ certificate at the scenario's point (ρ = {}, ε = {}, γ = {}, γ/ρ = {}; exact \
+         ideal-sliding model):",
+        fmt_g(h.rho),
+        fmt_g(h.epsilon),
+        fmt_g(p.gamma),
+        fmt_g(p.gamma_over_rho)
+    );
+    let _ = writeln!(
+        out,
+        "  β1…β6 = {}",
+        p.beta
+            .iter()
+            .map(|b| fmt_g(*b))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        out,
+        "  d1…d4 = {}",
+        p.d.iter().map(|b| fmt_g(*b)).collect::<Vec<_>>().join(", ")
+    );
+    for (title, lines) in [
+        ("positivity [44]", &p.positivity),
+        ("exact HJI test", &p.exact),
+        ("paper's [49]", &p.paper49),
+    ] {
+        let _ = writeln!(out, "  {title}:");
+        for c in lines.iter() {
+            let _ = writeln!(out, "    {c}");
+        }
+    }
+    let _ = writeln!(
+        out,
+        "  eigenvalues of M (H = xᵀMx): {}",
+        p.hji_eigenvalues
+            .iter()
+            .map(|v| fmt_g(*v))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        out,
+        "  verdict: {} (positivity {}, exact test {}, [49] {})",
+        if p.certified {
+            "CERTIFIED"
+        } else {
+            "NOT certified"
+        },
+        p.positive,
+        p.exact_holds,
+        p.paper49_holds
+    );
+    let _ = writeln!(out, "\nSmallest certified γ at ρ = {}:", fmt_g(h.rho));
+    for b in [&h.exact, &h.paper49] {
+        let _ = writeln!(
+            out,
+            "  {:<11} γ = {}, γ/ρ = {}, inf γ/ρ (ρ → 0) = {}, feasible for ρ < {}{}",
+            match b.test {
+                CertificateTest::Exact => "exact test:",
+                CertificateTest::Paper49 => "[49]:",
+            },
+            opt(b.smallest_gamma),
+            opt(b.gamma_over_rho),
+            opt(b.infimum_gamma_over_rho),
+            fmt_g(b.feasible_rho_limit),
+            b.failure
+                .as_ref()
+                .map_or(String::new(), |f| format!(" ({f})"))
+        );
+    }
+    let _ = writeln!(
+        out,
+        "\nL2 gain w_u → z = (u0, ρx), three ways (scenario's derivative model: {}):",
+        model_name(h.derivatives)
+    );
+    let _ = writeln!(
+        out,
+        "  certified (exact model): {} (exact test), {} ([49])",
+        opt(h.exact.smallest_gamma),
+        opt(h.paper49.smallest_gamma)
+    );
+    let _ = writeln!(
+        out,
+        "  true (linear closed loop, ideal sliding; closed form for the exact model {}):",
+        fmt_g(h.closed_form_gain)
+    );
+    let _ = writeln!(
+        out,
+        "    {:<9} {:<4} {:>10} {:>11} {:>10} {:>11}",
+        "model", "u0", "‖T‖∞", "peak rad/s", "sweep", "sweep peak"
+    );
+    for g in &h.true_gains {
+        let _ = writeln!(
+            out,
+            "    {:<9} {:<4} {:>10} {:>11} {:>10} {:>11}",
+            model_name(g.derivatives),
+            if g.hinf_on { "on" } else { "off" },
+            fmt_g(g.value),
+            format!("{:.4}", g.peak_frequency),
+            fmt_g(g.sweep_value),
+            format!("{:.4}", g.sweep_peak_frequency)
+        );
+    }
+    if h.empirical.is_empty() {
+        let _ = writeln!(out, "  empirical: not simulated");
+    } else {
+        let _ = writeln!(
+            out,
+            "  empirical (simulated from rest, q_d = 0, w_m = 0, {} derivatives):",
+            model_name(h.derivatives)
+        );
+        let _ = writeln!(
+            out,
+            "    {:<4} {:<58} {:>9} {:>10} {:>10} {:>10}",
+            "u0", "w_u", "γ̂ (run)", "γ̂ steady", "‖G(jω)‖", "‖T‖∞"
+        );
+        for e in &h.empirical {
+            let _ = writeln!(
+                out,
+                "    {:<4} {:<58} {:>9} {:>10} {:>10} {:>10}{}",
+                if e.hinf_on { "on" } else { "off" },
+                e.signal,
+                fmt_g(e.gamma_hat),
+                opt(e.steady_gamma_hat),
+                opt(e.gain_at_frequency),
+                fmt_g(e.true_norm),
+                if e.sliding_guaranteed {
+                    ""
+                } else {
+                    "  (ISM condition fails for this W_u)"
+                }
+            );
+        }
+    }
+    let _ = writeln!(out, "\nErratum E8: {}", h.e8.statement);
+}
