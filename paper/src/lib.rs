@@ -14,3 +14,4 @@ pub mod certify;
 pub mod examples;
 pub mod report;
 pub mod study;
+mod variant;

@@ -7,13 +7,15 @@ use std::sync::Mutex;
 
 use ismh::Condition;
 use ismh_controllers::IsmhFjrParams;
+use toml::Value::{Array, Float};
 
 use ismh_scenario::dynrun::DynRun;
 use ismh_scenario::scenario::{LoadedScenario, Scenario};
 use ismh_scenario::{CliError, Result};
 
-use super::plan::{plan, table, Job};
+use super::plan::{plan, Job};
 use super::{CertifyOptions, EmpiricalGain};
+use crate::variant::{completed, in_file, string, table, zero_reference, HINF_NEVER};
 
 /// γ̂ over \[a, b\] from a run's recorded columns: (∫‖z‖²/∫‖w_u‖²)^½ with
 /// z = (u0, ρ e), by the trapezoidal rule on the output samples with a − tol ≤ t ≤
@@ -21,24 +23,14 @@ use super::{CertifyOptions, EmpiricalGain};
 /// missing, fewer than two samples fall in the window, or ∫‖w_u‖² = 0.
 pub fn windowed_gain(run: &DynRun, rho: f64, a: f64, b: f64) -> Option<f64> {
     let t = run.column("t")?;
-    let u0: Vec<Vec<f64>> = run
-        .columns
-        .iter()
-        .filter(|c| *c == "u0" || c.starts_with("u0_"))
-        .filter_map(|c| run.column(c))
-        .collect();
+    let u0 = channel_columns(run, "u0");
     let errors: Vec<Vec<f64>> = run
         .naming
         .errors
         .iter()
         .map(|c| run.column(c))
         .collect::<Option<_>>()?;
-    let w: Vec<Vec<f64>> = run
-        .columns
-        .iter()
-        .filter(|c| *c == "w_u" || c.starts_with("w_u_"))
-        .filter_map(|c| run.column(c))
-        .collect();
+    let w = channel_columns(run, "w_u");
     if u0.is_empty() || errors.is_empty() || w.is_empty() || t.len() < 2 {
         return None;
     }
@@ -65,6 +57,49 @@ pub fn windowed_gain(run: &DynRun, rho: f64, a: f64, b: f64) -> Option<f64> {
     (count >= 2 && ew > 0.0).then(|| (ez / ew).sqrt())
 }
 
+/// The columns of a signal: `name` itself or its components `name_1`, `name_2`, ….
+fn channel_columns(run: &DynRun, name: &str) -> Vec<Vec<f64>> {
+    let prefix = format!("{name}_");
+    run.columns
+        .iter()
+        .filter(|c| *c == name || c.starts_with(&prefix))
+        .filter_map(|c| run.column(c))
+        .collect()
+}
+
+/// The keys of the scenario that a job replaces: q_d = 0, w_m = 0, its w_u, from rest at
+/// t = 0 to its horizon, the weight ρ, its output grid, the H∞ switch and (with
+/// [`CertifyOptions::step`]) RK4 at that step.
+fn job_overrides(
+    job: &Job,
+    rho: f64,
+    options: &CertifyOptions,
+) -> Vec<(&'static str, toml::Value)> {
+    let mut overrides = vec![
+        ("metadata.name", string(&job.key)),
+        ("reference", zero_reference()),
+        ("disturbances.matched", Array(vec![])),
+        ("disturbances.unmatched", Array(vec![job.table.clone()])),
+        ("simulation.start", Float(0.0)),
+        ("simulation.end", Float(job.horizon)),
+        ("simulation.initial_state", Array(vec![])),
+        ("simulation.output_weight", Float(rho)),
+        ("simulation.output_interval", Float(job.output_interval)),
+        (
+            "controller.hinf_from",
+            Float(if job.hinf_on { 0.0 } else { HINF_NEVER }),
+        ),
+    ];
+    if let Some(step) = options.step {
+        overrides.push((
+            "integrator",
+            table(&[("type", string("rk4")), ("step", Float(step))]),
+        ));
+    }
+    overrides
+}
+
+/// One planned run: the variant simulated, γ̂ over the run and over its window.
 fn run_job(
     text: &str,
     path: &Path,
@@ -73,55 +108,9 @@ fn run_job(
     options: &CertifyOptions,
     job: &Job,
 ) -> Result<EmpiricalGain> {
-    let f = toml::Value::Float;
-    let mut overrides: Vec<(&str, toml::Value)> = vec![
-        ("metadata.name", toml::Value::String(job.key.clone())),
-        (
-            "reference",
-            table(&[
-                ("type", toml::Value::String("constant".into())),
-                ("value", f(0.0)),
-            ]),
-        ),
-        ("disturbances.matched", toml::Value::Array(vec![])),
-        (
-            "disturbances.unmatched",
-            toml::Value::Array(vec![job.table.clone()]),
-        ),
-        ("simulation.start", f(0.0)),
-        ("simulation.end", f(job.horizon)),
-        ("simulation.initial_state", toml::Value::Array(vec![])),
-        ("simulation.output_weight", f(rho)),
-        ("simulation.output_interval", f(job.output_interval)),
-        (
-            "controller.hinf_from",
-            f(if job.hinf_on { 0.0 } else { 1e12 }),
-        ),
-    ];
-    if let Some(step) = options.step {
-        overrides.push((
-            "integrator",
-            table(&[
-                ("type", toml::Value::String("rk4".into())),
-                ("step", f(step)),
-            ]),
-        ));
-    }
-    let scenario = Scenario::parse_toml_with(text, path, &overrides)?;
-    let bounds = scenario.bounds().map_err(|source| CliError::Scenario {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let run = scenario.run(None).map_err(|source| CliError::Scenario {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    if let Some(failure) = &run.failure {
-        return Err(CliError::RunFailed {
-            path: path.to_path_buf(),
-            source: failure.clone(),
-        });
-    }
+    let scenario = Scenario::parse_toml_with(text, path, &job_overrides(job, rho, options))?;
+    let bounds = scenario.bounds().map_err(in_file(path))?;
+    let run = completed(scenario.run(None).map_err(in_file(path))?, path)?;
     let sliding_guaranteed = params
         .conditions(0.0, bounds.unmatched)?
         .iter()

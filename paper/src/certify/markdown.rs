@@ -12,6 +12,31 @@ use super::{HinfReport, ScenarioCertificate};
 pub fn markdown_section(certs: &[(&str, &ScenarioCertificate)]) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "## H∞ certificate and L2 gains\n");
+    write_intro(&mut md, certs);
+    write_table(&mut md, certs);
+    let _ = writeln!(md);
+    write_findings(&mut md, certs);
+    let _ = writeln!(md);
+    md
+}
+
+/// What the three gains are, and the settings of the simulations (those of the first
+/// certificate with an H∞ part).
+fn write_intro(md: &mut String, certs: &[(&str, &ScenarioCertificate)]) {
+    let settings = certs
+        .iter()
+        .find_map(|(_, c)| c.hinf.as_ref())
+        .map_or_else(String::new, |h| {
+            let step = h.options.step.map_or_else(
+                || "the scenario's integrator".to_string(),
+                |s| format!("RK4 at h = {s:e} s"),
+            );
+            format!(
+                ", {step}, the peak sine for {} periods with the last {} as the window, \
+                 the other runs {} s",
+                h.options.periods, h.options.window_periods, h.options.horizon
+            )
+        });
     let _ = writeln!(
         md,
         "From `ismh certify` (module `certify`). z = (u0, ρx) with ρ = 1. *Certified*: the \
@@ -23,23 +48,48 @@ pub fn markdown_section(certs: &[(&str, &ScenarioCertificate)]) -> String {
          controller uses (then the controller runs a different linear system in (x1, x2, \
          x3, x̂4)). *Empirical*: γ̂ = ‖z‖₂/‖w_u‖₂ simulated from rest with q_d = 0 and w_m = \
          0, with each scenario's own controller (its derivative model, Γ and switching \
-         law){}; 'run' is over the whole run from x(0) = 0, 'steady' over the last whole \
+         law){settings}; 'run' is over the whole run from x(0) = 0, 'steady' over the last whole \
          periods of a sine at the peak frequency of the matching model.\n",
-        certs
-            .iter()
-            .find_map(|(_, c)| c.hinf.as_ref())
-            .map_or_else(String::new, |h| {
-                let step = h.options.step.map_or_else(
-                    || "the scenario's integrator".to_string(),
-                    |s| format!("RK4 at h = {s:e} s"),
-                );
-                format!(
-                    ", {step}, the peak sine for {} periods with the last {} as the window, \
-                     the other runs {} s",
-                    h.options.periods, h.options.window_periods, h.options.horizon
-                )
-            })
     );
+}
+
+/// One row of the table: a label and a cell per certificate (`—` without an H∞ part).
+fn write_row(
+    md: &mut String,
+    certs: &[(&str, &ScenarioCertificate)],
+    label: &str,
+    cell: &dyn Fn(&HinfReport) -> String,
+) {
+    let cells: Vec<String> = certs
+        .iter()
+        .map(|(_, c)| c.hinf.as_ref().map_or_else(|| "—".to_string(), cell))
+        .collect();
+    let _ = writeln!(md, "| {label} | {} |", cells.join(" | "));
+}
+
+/// A true gain with its peak frequency.
+fn true_gain_cell(h: &HinfReport, derivatives: DerivativeModel, hinf_on: bool) -> String {
+    h.true_gain(derivatives, hinf_on).map_or_else(
+        || "—".to_string(),
+        |g| format!("{} (at {:.3} rad/s)", fmt_g(g.value), g.peak_frequency),
+    )
+}
+
+/// The largest γ̂ over the runs from rest with u0 on or off, with its signal.
+fn largest_gamma_hat_cell(h: &HinfReport, hinf_on: bool) -> String {
+    h.empirical
+        .iter()
+        .filter(|e| e.hinf_on == hinf_on)
+        .max_by(|a, b| a.gamma_hat.total_cmp(&b.gamma_hat))
+        .map_or_else(
+            || "—".to_string(),
+            |e| format!("{} ({})", fmt_g(e.gamma_hat), e.signal),
+        )
+}
+
+/// The table: one column per certificate; the certified γ, the true gains and the
+/// empirical γ̂.
+fn write_table(md: &mut String, certs: &[(&str, &ScenarioCertificate)]) {
     let _ = writeln!(
         md,
         "| | {} |\n|---|{}",
@@ -50,68 +100,41 @@ pub fn markdown_section(certs: &[(&str, &ScenarioCertificate)]) -> String {
             .join(" | "),
         "---:|".repeat(certs.len())
     );
-    let row = |md: &mut String, label: &str, f: &dyn Fn(&HinfReport) -> String| {
-        let cells: Vec<String> = certs
-            .iter()
-            .map(|(_, c)| c.hinf.as_ref().map_or_else(|| "—".to_string(), f))
-            .collect();
-        let _ = writeln!(md, "| {label} | {} |", cells.join(" | "));
+    let mut row = |label: &str, cell: &dyn Fn(&HinfReport) -> String| {
+        write_row(md, certs, label, cell);
     };
-    let tg = |h: &HinfReport, d: DerivativeModel, on: bool| {
-        h.true_gain(d, on).map_or_else(
-            || "—".to_string(),
-            |g| format!("{} (at {:.3} rad/s)", fmt_g(g.value), g.peak_frequency),
-        )
-    };
-    row(&mut md, "certified γ, exact test", &|h| {
-        opt(h.exact.smallest_gamma)
-    });
-    row(&mut md, "certified γ, paper's [49]", &|h| {
+    row("certified γ, exact test", &|h| opt(h.exact.smallest_gamma));
+    row("certified γ, paper's [49]", &|h| {
         opt(h.paper49.smallest_gamma)
     });
-    row(&mut md, "ρ range with a certificate (exact test)", &|h| {
+    row("ρ range with a certificate (exact test)", &|h| {
         format!("ρ < {}", fmt_g(h.exact.feasible_rho_limit))
     });
-    row(&mut md, "true gain, exact derivatives, with u0", &|h| {
-        tg(h, DerivativeModel::Exact, true)
+    for derivatives in [DerivativeModel::Exact, DerivativeModel::Nominal] {
+        let model = model_name(derivatives);
+        for (on, u0) in [(true, "with u0"), (false, "u0 off")] {
+            row(&format!("true gain, {model} derivatives, {u0}"), &|h| {
+                true_gain_cell(h, derivatives, on)
+            });
+        }
+    }
+    row("derivative model of the simulated controller", &|h| {
+        model_name(h.derivatives).to_string()
     });
-    row(&mut md, "true gain, exact derivatives, u0 off", &|h| {
-        tg(h, DerivativeModel::Exact, false)
-    });
-    row(&mut md, "true gain, nominal derivatives, with u0", &|h| {
-        tg(h, DerivativeModel::Nominal, true)
-    });
-    row(&mut md, "true gain, nominal derivatives, u0 off", &|h| {
-        tg(h, DerivativeModel::Nominal, false)
-    });
-    row(
-        &mut md,
-        "derivative model of the simulated controller",
-        &|h| model_name(h.derivatives).to_string(),
-    );
     for (on, label) in [(true, "with u0"), (false, "u0 off")] {
         row(
-            &mut md,
             &format!("empirical γ̂, sine at the peak, steady state, {label}"),
             &|h| opt(h.peak_run(on).and_then(|e| e.steady_gamma_hat)),
         );
         row(
-            &mut md,
             &format!("largest empirical γ̂ over the runs from rest, {label}"),
-            &|h| {
-                let best = h
-                    .empirical
-                    .iter()
-                    .filter(|e| e.hinf_on == on)
-                    .max_by(|a, b| a.gamma_hat.total_cmp(&b.gamma_hat));
-                best.map_or_else(
-                    || "—".to_string(),
-                    |e| format!("{} ({})", fmt_g(e.gamma_hat), e.signal),
-                )
-            },
+            &|h| largest_gamma_hat_cell(h, on),
         );
     }
-    let _ = writeln!(md);
+}
+
+/// Per certificate: whether the certified γ bounds the true gains with u0, and E8.
+fn write_findings(md: &mut String, certs: &[(&str, &ScenarioCertificate)]) {
     for (label, c) in certs {
         let Some(h) = &c.hinf else { continue };
         if let (Some(e), Some(ex), Some(no)) = (
@@ -143,6 +166,4 @@ pub fn markdown_section(certs: &[(&str, &ScenarioCertificate)]) -> String {
         }
         let _ = writeln!(md, "* {label}: {}", h.e8.statement);
     }
-    let _ = writeln!(md);
-    md
 }

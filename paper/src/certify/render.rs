@@ -29,6 +29,7 @@ pub(super) fn fmt_g(v: f64) -> String {
     }
 }
 
+/// The name of a derivative model in the text (`exact`, `nominal`).
 pub(super) fn model_name(d: DerivativeModel) -> &'static str {
     match d {
         DerivativeModel::Exact => "exact",
@@ -36,8 +37,27 @@ pub(super) fn model_name(d: DerivativeModel) -> &'static str {
     }
 }
 
+/// A number, or `—` when there is none.
 pub(super) fn opt(v: Option<f64>) -> String {
     v.map_or_else(|| "—".to_string(), fmt_g)
+}
+
+/// `on` or `off`: the state of the H∞ term.
+pub(super) fn on_off(on: bool) -> &'static str {
+    if on {
+        "on"
+    } else {
+        "off"
+    }
+}
+
+/// The numbers, comma-separated.
+fn list(values: &[f64]) -> String {
+    values
+        .iter()
+        .map(|v| fmt_g(*v))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The certificate as readable text (what `ismh certify` prints).
@@ -66,7 +86,11 @@ pub fn render_text(cert: &ScenarioCertificate) -> String {
         );
     }
     if let Some(h) = &cert.hinf {
-        render_hinf(&mut out, h);
+        render_point(&mut out, h);
+        render_smallest_gamma(&mut out, h);
+        render_true_gains(&mut out, h);
+        render_empirical(&mut out, h);
+        let _ = writeln!(out, "\nErratum E8: {}", h.e8.statement);
     }
     let _ = writeln!(out, "\nFindings:");
     for f in &cert.findings {
@@ -75,7 +99,9 @@ pub fn render_text(cert: &ScenarioCertificate) -> String {
     out
 }
 
-fn render_hinf(out: &mut String, h: &HinfReport) {
+/// The certificate at the scenario's own point: β, d, the three tests line by line,
+/// the eigenvalues of M and the verdict.
+fn render_point(out: &mut String, h: &HinfReport) {
     let p = &h.point;
     let _ = writeln!(
         out,
@@ -86,20 +112,8 @@ fn render_hinf(out: &mut String, h: &HinfReport) {
         fmt_g(p.gamma),
         fmt_g(p.gamma_over_rho)
     );
-    let _ = writeln!(
-        out,
-        "  β1…β6 = {}",
-        p.beta
-            .iter()
-            .map(|b| fmt_g(*b))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    let _ = writeln!(
-        out,
-        "  d1…d4 = {}",
-        p.d.iter().map(|b| fmt_g(*b)).collect::<Vec<_>>().join(", ")
-    );
+    let _ = writeln!(out, "  β1…β6 = {}", list(&p.beta));
+    let _ = writeln!(out, "  d1…d4 = {}", list(&p.d));
     for (title, lines) in [
         ("positivity [44]", &p.positivity),
         ("exact HJI test", &p.exact),
@@ -113,11 +127,7 @@ fn render_hinf(out: &mut String, h: &HinfReport) {
     let _ = writeln!(
         out,
         "  eigenvalues of M (H = xᵀMx): {}",
-        p.hji_eigenvalues
-            .iter()
-            .map(|v| fmt_g(*v))
-            .collect::<Vec<_>>()
-            .join(", ")
+        list(&p.hji_eigenvalues)
     );
     let _ = writeln!(
         out,
@@ -131,6 +141,10 @@ fn render_hinf(out: &mut String, h: &HinfReport) {
         p.exact_holds,
         p.paper49_holds
     );
+}
+
+/// The smallest certified γ by both tests.
+fn render_smallest_gamma(out: &mut String, h: &HinfReport) {
     let _ = writeln!(out, "\nSmallest certified γ at ρ = {}:", fmt_g(h.rho));
     for b in [&h.exact, &h.paper49] {
         let _ = writeln!(
@@ -149,6 +163,10 @@ fn render_hinf(out: &mut String, h: &HinfReport) {
                 .map_or(String::new(), |f| format!(" ({f})"))
         );
     }
+}
+
+/// The L2 gain the first two ways: certified, and the table of true gains.
+fn render_true_gains(out: &mut String, h: &HinfReport) {
     let _ = writeln!(
         out,
         "\nL2 gain w_u → z = (u0, ρx), three ways (scenario's derivative model: {}):",
@@ -175,43 +193,46 @@ fn render_hinf(out: &mut String, h: &HinfReport) {
             out,
             "    {:<9} {:<4} {:>10} {:>11} {:>10} {:>11}",
             model_name(g.derivatives),
-            if g.hinf_on { "on" } else { "off" },
+            on_off(g.hinf_on),
             fmt_g(g.value),
             format!("{:.4}", g.peak_frequency),
             fmt_g(g.sweep_value),
             format!("{:.4}", g.sweep_peak_frequency)
         );
     }
+}
+
+/// The L2 gain the third way: the table of empirical runs (or that there are none).
+fn render_empirical(out: &mut String, h: &HinfReport) {
     if h.empirical.is_empty() {
         let _ = writeln!(out, "  empirical: not simulated");
-    } else {
-        let _ = writeln!(
-            out,
-            "  empirical (simulated from rest, q_d = 0, w_m = 0, {} derivatives):",
-            model_name(h.derivatives)
-        );
-        let _ = writeln!(
-            out,
-            "    {:<4} {:<58} {:>9} {:>10} {:>10} {:>10}",
-            "u0", "w_u", "γ̂ (run)", "γ̂ steady", "‖G(jω)‖", "‖T‖∞"
-        );
-        for e in &h.empirical {
-            let _ = writeln!(
-                out,
-                "    {:<4} {:<58} {:>9} {:>10} {:>10} {:>10}{}",
-                if e.hinf_on { "on" } else { "off" },
-                e.signal,
-                fmt_g(e.gamma_hat),
-                opt(e.steady_gamma_hat),
-                opt(e.gain_at_frequency),
-                fmt_g(e.true_norm),
-                if e.sliding_guaranteed {
-                    ""
-                } else {
-                    "  (ISM condition fails for this W_u)"
-                }
-            );
-        }
+        return;
     }
-    let _ = writeln!(out, "\nErratum E8: {}", h.e8.statement);
+    let _ = writeln!(
+        out,
+        "  empirical (simulated from rest, q_d = 0, w_m = 0, {} derivatives):",
+        model_name(h.derivatives)
+    );
+    let _ = writeln!(
+        out,
+        "    {:<4} {:<58} {:>9} {:>10} {:>10} {:>10}",
+        "u0", "w_u", "γ̂ (run)", "γ̂ steady", "‖G(jω)‖", "‖T‖∞"
+    );
+    for e in &h.empirical {
+        let _ = writeln!(
+            out,
+            "    {:<4} {:<58} {:>9} {:>10} {:>10} {:>10}{}",
+            on_off(e.hinf_on),
+            e.signal,
+            fmt_g(e.gamma_hat),
+            opt(e.steady_gamma_hat),
+            opt(e.gain_at_frequency),
+            fmt_g(e.true_norm),
+            if e.sliding_guaranteed {
+                ""
+            } else {
+                "  (ISM condition fails for this W_u)"
+            }
+        );
+    }
 }

@@ -224,21 +224,36 @@ pub struct HinfReport {
 impl HinfReport {
     /// The true gain of one model with u0 on or off.
     pub fn true_gain(&self, derivatives: DerivativeModel, hinf_on: bool) -> Option<&TrueGain> {
-        self.true_gains
-            .iter()
-            .find(|g| g.derivatives == derivatives && g.hinf_on == hinf_on)
+        find_true_gain(&self.true_gains, derivatives, hinf_on)
     }
 
     /// The empirical run with a sine at the peak frequency, u0 on or off.
     pub fn peak_run(&self, hinf_on: bool) -> Option<&EmpiricalGain> {
-        self.empirical.iter().find(|e| {
-            e.hinf_on == hinf_on
-                && e.kind == SignalKind::Sine
-                && e.steady_window.is_some()
-                && e.gain_at_frequency
-                    .is_some_and(|g| (g - e.true_norm).abs() <= 1e-9 * e.true_norm)
-        })
+        find_peak_run(&self.empirical, hinf_on)
     }
+}
+
+/// The true gain of one model with u0 on or off, among `gains`.
+pub(super) fn find_true_gain(
+    gains: &[TrueGain],
+    derivatives: DerivativeModel,
+    hinf_on: bool,
+) -> Option<&TrueGain> {
+    gains
+        .iter()
+        .find(|g| g.derivatives == derivatives && g.hinf_on == hinf_on)
+}
+
+/// The run with a sine at the peak frequency (its ‖G(jω)‖ is the norm) and a
+/// steady-state window, u0 on or off, among `empirical`.
+pub(super) fn find_peak_run(empirical: &[EmpiricalGain], hinf_on: bool) -> Option<&EmpiricalGain> {
+    empirical.iter().find(|e| {
+        e.hinf_on == hinf_on
+            && e.kind == SignalKind::Sine
+            && e.steady_window.is_some()
+            && e.gain_at_frequency
+                .is_some_and(|g| (g - e.true_norm).abs() <= 1e-9 * e.true_norm)
+    })
 }
 
 /// Everything `ismh certify` says about one scenario.
