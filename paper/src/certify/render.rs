@@ -60,6 +60,49 @@ fn list(values: &[f64]) -> String {
         .join(", ")
 }
 
+/// A column of a fixed-width table: its width in characters and its alignment.
+#[derive(Clone, Copy)]
+enum Column {
+    /// Padded on the right.
+    Left(usize),
+    /// Padded on the left.
+    Right(usize),
+}
+
+/// The columns of the table of true gains.
+const TRUE_GAIN_COLUMNS: [Column; 6] = [
+    Column::Left(9),
+    Column::Left(4),
+    Column::Right(10),
+    Column::Right(11),
+    Column::Right(10),
+    Column::Right(11),
+];
+
+/// The columns of the table of empirical runs.
+const EMPIRICAL_COLUMNS: [Column; 6] = [
+    Column::Left(4),
+    Column::Left(58),
+    Column::Right(9),
+    Column::Right(10),
+    Column::Right(10),
+    Column::Right(10),
+];
+
+/// One line of a fixed-width table, indented by four spaces: the cells padded to their
+/// columns, one space apart, then `tail`.
+fn write_columns(out: &mut String, columns: &[Column], cells: &[&str], tail: &str) {
+    let padded: Vec<String> = columns
+        .iter()
+        .zip(cells)
+        .map(|(column, cell)| match *column {
+            Column::Left(w) => format!("{cell:<w$}"),
+            Column::Right(w) => format!("{cell:>w$}"),
+        })
+        .collect();
+    let _ = writeln!(out, "    {}{tail}", padded.join(" "));
+}
+
 /// The certificate as readable text (what `ismh certify` prints).
 pub fn render_text(cert: &ScenarioCertificate) -> String {
     let mut out = String::new();
@@ -183,21 +226,25 @@ fn render_true_gains(out: &mut String, h: &HinfReport) {
         "  true (linear closed loop, ideal sliding; closed form for the exact model {}):",
         fmt_g(h.closed_form_gain)
     );
-    let _ = writeln!(
+    write_columns(
         out,
-        "    {:<9} {:<4} {:>10} {:>11} {:>10} {:>11}",
-        "model", "u0", "‖T‖∞", "peak rad/s", "sweep", "sweep peak"
+        &TRUE_GAIN_COLUMNS,
+        &["model", "u0", "‖T‖∞", "peak rad/s", "sweep", "sweep peak"],
+        "",
     );
     for g in &h.true_gains {
-        let _ = writeln!(
+        write_columns(
             out,
-            "    {:<9} {:<4} {:>10} {:>11} {:>10} {:>11}",
-            model_name(g.derivatives),
-            on_off(g.hinf_on),
-            fmt_g(g.value),
-            format!("{:.4}", g.peak_frequency),
-            fmt_g(g.sweep_value),
-            format!("{:.4}", g.sweep_peak_frequency)
+            &TRUE_GAIN_COLUMNS,
+            &[
+                model_name(g.derivatives),
+                on_off(g.hinf_on),
+                &fmt_g(g.value),
+                &format!("{:.4}", g.peak_frequency),
+                &fmt_g(g.sweep_value),
+                &format!("{:.4}", g.sweep_peak_frequency),
+            ],
+            "",
         );
     }
 }
@@ -213,26 +260,29 @@ fn render_empirical(out: &mut String, h: &HinfReport) {
         "  empirical (simulated from rest, q_d = 0, w_m = 0, {} derivatives):",
         model_name(h.derivatives)
     );
-    let _ = writeln!(
+    write_columns(
         out,
-        "    {:<4} {:<58} {:>9} {:>10} {:>10} {:>10}",
-        "u0", "w_u", "γ̂ (run)", "γ̂ steady", "‖G(jω)‖", "‖T‖∞"
+        &EMPIRICAL_COLUMNS,
+        &["u0", "w_u", "γ̂ (run)", "γ̂ steady", "‖G(jω)‖", "‖T‖∞"],
+        "",
     );
     for e in &h.empirical {
-        let _ = writeln!(
+        write_columns(
             out,
-            "    {:<4} {:<58} {:>9} {:>10} {:>10} {:>10}{}",
-            on_off(e.hinf_on),
-            e.signal,
-            fmt_g(e.gamma_hat),
-            opt(e.steady_gamma_hat),
-            opt(e.gain_at_frequency),
-            fmt_g(e.true_norm),
+            &EMPIRICAL_COLUMNS,
+            &[
+                on_off(e.hinf_on),
+                &e.signal,
+                &fmt_g(e.gamma_hat),
+                &opt(e.steady_gamma_hat),
+                &opt(e.gain_at_frequency),
+                &fmt_g(e.true_norm),
+            ],
             if e.sliding_guaranteed {
                 ""
             } else {
                 "  (ISM condition fails for this W_u)"
-            }
+            },
         );
     }
 }
