@@ -185,3 +185,160 @@ pub fn empirical_gains(
         .map(|r| r.unwrap_or_else(|| Err(CliError::Internal("certify: a run is missing".into()))))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::certify::SignalKind;
+    use ismh::Metrics;
+    use ismh_scenario::builtin::fjr::fjr_naming;
+    use std::f64::consts::TAU;
+
+    /// A recorded run with the given columns (`t` first), sampled at `t`.
+    fn synthetic(columns: &[&str], t: &[f64], row: impl Fn(f64) -> Vec<f64>) -> DynRun {
+        let mut data = Vec::new();
+        for &tk in t {
+            data.push(tk);
+            data.extend(row(tk));
+        }
+        DynRun {
+            controller: "synthetic".into(),
+            columns: columns.iter().map(|c| c.to_string()).collect(),
+            data,
+            metrics: Metrics::default(),
+            naming: fjr_naming(),
+            failure: None,
+        }
+    }
+
+    const FJR_COLUMNS: [&str; 7] = ["t", "x1", "x2", "x3", "x4", "u0", "w_u"];
+
+    /// w_u = sin ωt, and z = (u0, ρx) a known multiple of it: u0 = a sin(ωt + φ),
+    /// x1 = b cos ωt, x3 = c sin ωt; outside [t_a, t_b] the samples are garbage.
+    fn sine_run(omega: f64, (a, b, c): (f64, f64, f64), t_a: f64, t_b: f64) -> DynRun {
+        let dt = (TAU / omega) / 400.0;
+        let t: Vec<f64> = (0..=4000).map(|k| k as f64 * dt).collect();
+        synthetic(&FJR_COLUMNS, &t, |t| {
+            if t < t_a - 0.5 * dt || t > t_b + 0.5 * dt {
+                return vec![1e3, -1e3, 7.0, 1e3, 1e3, 1e-3];
+            }
+            let w = (omega * t).sin();
+            vec![
+                b * (omega * t).cos(),
+                0.0,
+                c * w,
+                0.0,
+                a * (omega * t + 0.3).sin(),
+                w,
+            ]
+        })
+    }
+
+    #[test]
+    fn the_gain_of_an_output_that_is_a_multiple_of_a_sine_is_that_multiple() {
+        let omega = 3.0;
+        let period = TAU / omega;
+        let (a, b, c) = (0.7, 0.2, 1.5);
+        // Whole periods 2 … 7: the trapezoidal rule is exact for these trigonometric
+        // polynomials over whole periods, so only rounding is left.
+        let (t_a, t_b) = (2.0 * period, 7.0 * period);
+        let run = sine_run(omega, (a, b, c), t_a, t_b);
+        for rho in [1.0, 0.5, 3.0] {
+            let expected = (a * a + rho * rho * (b * b + c * c)).sqrt();
+            let got = windowed_gain(&run, rho, t_a, t_b).unwrap();
+            assert!(
+                (got - expected).abs() < 1e-10 * expected,
+                "{got} vs {expected}"
+            );
+        }
+    }
+
+    #[test]
+    fn every_component_of_u0_and_w_u_counts() {
+        let t: Vec<f64> = (0..=800).map(|k| k as f64 * TAU / 400.0).collect();
+        let columns = [
+            "t", "x1", "x2", "x3", "x4", "u0_1", "u0_2", "w_u_1", "w_u_2",
+        ];
+        let run = synthetic(&columns, &t, |t| {
+            let (s, c) = (t.sin(), t.cos());
+            vec![0.0, 0.0, 0.0, 0.0, 3.0 * s, 4.0 * c, s, c]
+        });
+        // ‖w_u‖ = 1 at every instant; ‖z‖² = 9 sin² + 16 cos² averages (9 + 16)/2 over
+        // whole periods. Missing a component would give √4.5, √8 or 5.
+        let got = windowed_gain(&run, 1.0, 0.0, 2.0 * TAU).unwrap();
+        assert!((got - 12.5_f64.sqrt()).abs() < 1e-10, "{got}");
+        assert_eq!(channel_columns(&run, "w_u").len(), 2);
+        assert_eq!(channel_columns(&run, "u").len(), 0, "`u` is not `u0`");
+    }
+
+    #[test]
+    fn no_gain_without_columns_samples_or_input() {
+        let omega = 3.0;
+        let run = sine_run(omega, (1.0, 1.0, 1.0), 0.0, 100.0);
+        // One sample in the window.
+        let dt = (TAU / omega) / 400.0;
+        assert!(windowed_gain(&run, 1.0, 10.0 * dt, 10.0 * dt).is_none());
+        assert!(windowed_gain(&run, 1.0, 10.0 * dt, 11.0 * dt).is_some());
+        // None in the window.
+        assert!(windowed_gain(&run, 1.0, 10.3 * dt, 10.6 * dt).is_none());
+        assert!(windowed_gain(&run, 1.0, 200.0, 300.0).is_none());
+        // w_u ≡ 0.
+        let t: Vec<f64> = (0..=10).map(|k| k as f64 * 0.1).collect();
+        let quiet = synthetic(&FJR_COLUMNS, &t, |_| vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+        assert!(windowed_gain(&quiet, 1.0, 0.0, 1.0).is_none());
+        // No u0 column, or an error column missing.
+        let no_u0 = synthetic(&["t", "x1", "x2", "x3", "x4", "w_u"], &t, |_| vec![1.0; 5]);
+        assert!(windowed_gain(&no_u0, 1.0, 0.0, 1.0).is_none());
+        let no_x4 = synthetic(&["t", "x1", "x2", "x3", "u0", "w_u"], &t, |_| vec![1.0; 5]);
+        assert!(windowed_gain(&no_x4, 1.0, 0.0, 1.0).is_none());
+    }
+
+    #[test]
+    fn a_job_replaces_the_keys_of_a_run_from_rest() {
+        let job = Job {
+            key: "sine_1.0000_off".into(),
+            signal: "sine".into(),
+            kind: SignalKind::Sine,
+            frequency: Some(1.0),
+            hinf_on: false,
+            horizon: 6.0,
+            output_interval: 0.01,
+            table: table(&[("type", string("sine"))]),
+            window: None,
+            true_norm: 0.3,
+            gain_at_frequency: Some(0.2),
+        };
+        let value = |overrides: &[(&str, toml::Value)], key: &str| {
+            overrides
+                .iter()
+                .find(|(k, _)| *k == key)
+                .map(|(_, v)| v.clone())
+        };
+        let kept = job_overrides(&job, 0.5, &CertifyOptions::default());
+        assert_eq!(value(&kept, "integrator"), None);
+        assert_eq!(
+            value(&kept, "controller.hinf_from"),
+            Some(Float(HINF_NEVER))
+        );
+        assert_eq!(value(&kept, "simulation.output_weight"), Some(Float(0.5)));
+        assert_eq!(value(&kept, "simulation.end"), Some(Float(6.0)));
+        assert_eq!(
+            value(&kept, "disturbances.unmatched"),
+            Some(Array(vec![job.table.clone()]))
+        );
+        let on = Job {
+            hinf_on: true,
+            ..job
+        };
+        let options = CertifyOptions {
+            step: Some(1e-4),
+            ..CertifyOptions::default()
+        };
+        let rk4 = job_overrides(&on, 1.0, &options);
+        assert_eq!(value(&rk4, "controller.hinf_from"), Some(Float(0.0)));
+        assert_eq!(
+            value(&rk4, "integrator"),
+            Some(table(&[("type", string("rk4")), ("step", Float(1e-4))]))
+        );
+    }
+}

@@ -240,3 +240,179 @@ impl Planner<'_> {
         ))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ismh_scenario::registry::SignalPlugin;
+
+    const DEFAULT_OUTPUT: f64 = 1e-3;
+
+    fn params() -> IsmhFjrParams<f64> {
+        IsmhFjrParams::paper_sim1()
+    }
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0)
+    }
+
+    /// The plan for one setting and the norm of the model it is planned for.
+    fn planned(options: &CertifyOptions, hinf_on: bool) -> (Vec<Job>, f64, f64) {
+        let p = params();
+        let norm = closed_loop_gain(&p, 1.0, p.derivatives, hinf_on).unwrap();
+        let jobs = plan(&p, 1.0, hinf_on, options, DEFAULT_OUTPUT).unwrap();
+        (jobs, norm.peak_frequency, norm.value)
+    }
+
+    /// The signal of a job, built from its table as the scenario file builds it.
+    fn signal(job: &Job) -> ismh::sim::signal::BoxedSignal<f64> {
+        let plugin: Box<dyn SignalPlugin> = job.table.clone().try_into().unwrap();
+        plugin.build().unwrap()
+    }
+
+    #[test]
+    fn five_runs_per_setting_scaled_to_the_peak_frequency() {
+        let options = CertifyOptions::default();
+        for hinf_on in [true, false] {
+            let (jobs, peak, norm) = planned(&options, hinf_on);
+            let kinds: Vec<SignalKind> = jobs.iter().map(|j| j.kind).collect();
+            use SignalKind::{Chirp, Noise, Sine};
+            assert_eq!(kinds, [Sine, Sine, Sine, Chirp, Noise]);
+            assert!(jobs
+                .iter()
+                .all(|j| j.hinf_on == hinf_on && j.true_norm == norm));
+            let frequencies: Vec<Option<f64>> = jobs.iter().map(|j| j.frequency).collect();
+            assert_eq!(
+                frequencies,
+                [Some(peak), Some(1.0), Some(4.0 * peak), None, None]
+            );
+            // At the peak frequency ‖G(jω*)‖ is the norm (what `find_peak_run` relies on).
+            let at_peak = jobs[0].gain_at_frequency.unwrap();
+            assert!((at_peak - norm).abs() <= 1e-9 * norm, "{at_peak} vs {norm}");
+            for j in &jobs[1..3] {
+                assert!(j.gain_at_frequency.unwrap() < norm);
+            }
+        }
+        let (on, _, _) = planned(&options, true);
+        let (off, _, _) = planned(&options, false);
+        let mut keys: Vec<&str> = on.iter().chain(&off).map(|j| j.key.as_str()).collect();
+        keys.sort_unstable();
+        keys.dedup();
+        assert_eq!(keys.len(), 10, "every run has its own key");
+    }
+
+    #[test]
+    fn the_peak_sine_runs_the_periods_and_measures_the_last_window_periods() {
+        for (periods, window_periods) in [(20, 10), (6, 3), (9, 1)] {
+            let options = CertifyOptions {
+                periods,
+                window_periods,
+                ..CertifyOptions::default()
+            };
+            let (jobs, peak, _) = planned(&options, true);
+            let period = TAU / peak;
+            let sine = &jobs[0];
+            assert!(close(sine.horizon, periods as f64 * period));
+            let [a, b] = sine.window.unwrap();
+            assert!(close(b, sine.horizon));
+            assert!(close(b - a, window_periods as f64 * period));
+            assert!(close(sine.output_interval, period / 400.0));
+        }
+    }
+
+    #[test]
+    fn a_peak_sine_longer_than_a_minute_is_cut_to_whole_periods_within_it() {
+        let options = CertifyOptions {
+            periods: 1000,
+            window_periods: 10,
+            ..CertifyOptions::default()
+        };
+        let (jobs, peak, _) = planned(&options, true);
+        let period = TAU / peak;
+        let sine = &jobs[0];
+        let n = (sine.horizon / period).round();
+        assert!(close(sine.horizon, n * period));
+        assert!(sine.horizon <= LONGEST && sine.horizon + period > LONGEST);
+        let [a, b] = sine.window.unwrap();
+        assert!(close(b - a, (n / 2.0).floor() * period));
+    }
+
+    #[test]
+    fn other_sines_end_on_whole_periods_with_a_window_in_the_second_half() {
+        for horizon in [6.0, 2.0, 20.0] {
+            let options = CertifyOptions {
+                horizon,
+                ..CertifyOptions::default()
+            };
+            let (jobs, _, _) = planned(&options, false);
+            for sine in &jobs[1..3] {
+                let period = TAU / sine.frequency.unwrap();
+                match sine.window {
+                    None => {
+                        assert!(
+                            period > horizon / 2.0,
+                            "a whole period fits in the second half"
+                        );
+                        assert_eq!(sine.horizon, horizon);
+                    }
+                    Some([a, b]) => {
+                        let n = (sine.horizon / period).round();
+                        assert!(close(sine.horizon, n * period));
+                        assert!(sine.horizon <= horizon && sine.horizon + period > horizon);
+                        let whole = ((b - a) / period).round();
+                        assert!(close(b - a, whole * period) && close(b, sine.horizon));
+                        assert!(whole >= 1.0 && whole * period <= horizon / 2.0);
+                        assert!((whole + 1.0) * period > horizon / 2.0);
+                    }
+                }
+            }
+            for j in &jobs[3..] {
+                assert_eq!((j.horizon, j.window), (horizon, None));
+                assert_eq!(j.output_interval, DEFAULT_OUTPUT);
+            }
+        }
+    }
+
+    #[test]
+    fn the_chirp_and_the_noise_are_the_planned_signals_and_start_at_zero() {
+        let options = CertifyOptions::default();
+        let (jobs, peak, _) = planned(&options, true);
+        let (chirp, noise) = (signal(&jobs[3]), signal(&jobs[4]));
+        // Both start at w_u(0) = 0 (x(t0) = 0 with either derivative model).
+        assert!(chirp.value(0.0).abs() < 1e-12);
+        assert!(noise.value(0.0).abs() < 1e-12, "{}", noise.value(0.0));
+        // The noise without its cancelling cosine does not.
+        let n0 = BandLimitedNoise::new(BandLimitedNoiseParams {
+            amplitude: 1.0,
+            cutoff: 4.0 * peak,
+            seed: options.noise_seed,
+            components: NOISE_COMPONENTS as usize,
+        })
+        .value(0.0);
+        assert!(n0.abs() > 1e-3);
+        // The cancelling cosine is in band: half the cutoff.
+        let t = 0.37;
+        let cosine = -n0 * (0.5 * 4.0 * peak * t).cos();
+        let bare = BandLimitedNoise::new(BandLimitedNoiseParams {
+            amplitude: 1.0,
+            cutoff: 4.0 * peak,
+            seed: options.noise_seed,
+            components: NOISE_COMPONENTS as usize,
+        })
+        .value(t);
+        assert!((noise.value(t) - (bare + cosine)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_seed_beyond_the_scenario_file_integers_is_a_usage_error() {
+        let options = CertifyOptions {
+            noise_seed: u64::MAX,
+            ..CertifyOptions::default()
+        };
+        let p = params();
+        match plan(&p, 1.0, true, &options, DEFAULT_OUTPUT) {
+            Err(CliError::Usage(message)) => assert!(message.contains("noise seed"), "{message}"),
+            other => panic!("expected a usage error, got {:?}", other.map(|j| j.len())),
+        }
+    }
+}
