@@ -395,3 +395,252 @@ fn exceeded_norm_finding(e: &EmpiricalGain) -> Option<String> {
         )
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::certify::fixtures::{analysis, loaded};
+    use crate::certify::SignalKind;
+    use toml::Value::Float;
+
+    fn hinf(cert: &ScenarioCertificate) -> &HinfReport {
+        cert.hinf.as_ref().unwrap()
+    }
+
+    #[test]
+    fn the_paper_gain_sets_certify_the_published_gammas() {
+        // docs/method.md §6.6: smallest γ at ρ = 1 by the exact test and by [49], inf γ/ρ
+        // and the ρ for which some γ is feasible, for sets 1 [67] and 2 [68].
+        for (file, exact, paper49, infimum, rho_limit) in [
+            (
+                "paper_sim1_ismh.toml",
+                0.2020018,
+                0.4079413,
+                0.2019951746,
+                122.91,
+            ),
+            (
+                "paper_sim2_ismh.toml",
+                0.2018224,
+                0.4066237,
+                0.2016627773,
+                25.07,
+            ),
+        ] {
+            let cert = certify(&loaded(file, &[]), &analysis()).unwrap();
+            let h = hinf(&cert);
+            assert!((h.exact.smallest_gamma.unwrap() - exact).abs() < 5e-7);
+            assert!((h.paper49.smallest_gamma.unwrap() - paper49).abs() < 5e-7);
+            assert!((h.exact.infimum_gamma_over_rho.unwrap() - infimum).abs() < 1e-8);
+            assert!((h.exact.feasible_rho_limit - rho_limit).abs() < 5e-3);
+            // §6.6: ρ = 1, γ = 0.25, ε = 0.05, β2 = 0.6, β5 = 0.03 is feasible for both sets,
+            // every eigenvalue of M ≤ −0.44; [49] is not met there.
+            assert!(h.point.certified && !h.point.paper49_holds);
+            assert!(h.point.hji_eigenvalues.iter().all(|v| *v <= -0.44));
+            // The true gain (§6.7) is below the certified γ and unchanged by u0 (E8).
+            assert!(h.closed_form_gain < exact);
+            assert!(h.e8.unchanged_exact && h.e8.exact[0] == h.e8.exact[1]);
+            assert!(h.empirical.is_empty());
+        }
+    }
+
+    #[test]
+    fn the_findings_say_what_fails() {
+        let cert = certify(&loaded("paper_sim1_ismh.toml", &[]), &analysis()).unwrap();
+        // Γ = 0.05 violates all three ISM conditions (erratum E2).
+        assert!(cert.conditions.iter().all(|c| !c.holds));
+        assert!(cert.findings[0].starts_with("The switching gain 0.05 violates 3 of 3"));
+        // The [49] lines for k_pf and k_df ask nothing (erratum E5).
+        assert!(cert
+            .findings
+            .iter()
+            .any(|f| f.starts_with("The [49] lines for k_pf, k_df")));
+        // The nominal-derivative system's gain is above the certified γ.
+        assert!(cert
+            .findings
+            .iter()
+            .any(|f| f.starts_with("The realisable controller (nominal derivatives)")));
+        let above = certify(
+            &loaded(
+                "sim1_ismh_gamma_above_bound.toml",
+                &[("controller.switching_gain", Float(1.5))],
+            ),
+            &analysis(),
+        )
+        .unwrap();
+        assert!(above.conditions.iter().all(|c| c.holds));
+        assert!(!above.findings[0].starts_with("The switching gain"));
+    }
+
+    #[test]
+    fn only_the_ismh_controller_has_an_h_infinity_part() {
+        let cert = certify(&loaded("paper_sim1_cao_xu.toml", &[]), &analysis()).unwrap();
+        assert!(cert.hinf.is_none());
+        assert!(!cert.conditions.is_empty());
+        let last = cert.findings.last().unwrap();
+        assert!(last.contains(&format!("`{}`", cert.controller)), "{last}");
+    }
+
+    #[test]
+    fn a_plant_unlike_the_model_is_reported() {
+        let same = loaded("paper_sim1_ismh.toml", &[]);
+        let params = ismh_params(&same.scenario).unwrap();
+        assert_eq!(plant_finding(&same.scenario, params), None);
+        let heavier = loaded("paper_sim1_ismh.toml", &[("plant.m", Float(2.0))]);
+        let finding = plant_finding(&heavier.scenario, params).unwrap();
+        assert!(
+            finding.starts_with("The plant (m = 2, k = 100"),
+            "{finding}"
+        );
+    }
+
+    #[test]
+    fn the_output_weight_must_be_positive() {
+        let zero = loaded(
+            "paper_sim1_ismh.toml",
+            &[("simulation.output_weight", Float(0.0))],
+        );
+        match certify(&zero, &analysis()) {
+            Err(CliError::Usage(message)) => {
+                assert!(message.contains("simulation.output_weight") && message.contains("--rho"));
+            }
+            other => panic!("expected a usage error, got {:?}", other.map(|c| c.name)),
+        }
+        let given = CertifyOptions {
+            rho: Some(0.5),
+            ..analysis()
+        };
+        assert_eq!(hinf(&certify(&zero, &given).unwrap()).rho, 0.5);
+    }
+
+    fn gain(derivatives: DerivativeModel, hinf_on: bool, value: f64) -> TrueGain {
+        TrueGain {
+            derivatives,
+            hinf_on,
+            value,
+            peak_frequency: 7.0,
+            upper_bound: value,
+            sweep_value: value,
+            sweep_peak_frequency: 7.0,
+            slowest_decay: 2.5,
+            fastest_pole: 6280.0,
+        }
+    }
+
+    fn gains(exact: [f64; 2], nominal: [f64; 2]) -> Vec<TrueGain> {
+        use DerivativeModel::{Exact, Nominal};
+        vec![
+            gain(Exact, true, exact[0]),
+            gain(Exact, false, exact[1]),
+            gain(Nominal, true, nominal[0]),
+            gain(Nominal, false, nominal[1]),
+        ]
+    }
+
+    #[test]
+    fn the_e8_summary_follows_the_numbers() {
+        let e8 = e8_summary(
+            DerivativeModel::Nominal,
+            &gains([0.2, 0.2], [0.25, 0.28]),
+            &[],
+        );
+        assert!(e8.unchanged_exact && e8.exact_relative_change == 0.0);
+        assert!((e8.nominal_relative_change - 0.03 / 0.28).abs() < 1e-15);
+        assert!(e8.statement.contains("unchanged in the exact model"));
+        assert!(e8.statement.contains("it lowers it noticeably"));
+        assert!(e8.statement.contains("(-10.7 %)"), "{}", e8.statement);
+        assert_eq!(e8.empirical_peak, None);
+
+        let e8 = e8_summary(
+            DerivativeModel::Exact,
+            &gains([0.2, 0.3], [0.29, 0.28]),
+            &[],
+        );
+        assert!(!e8.unchanged_exact);
+        assert!(e8
+            .statement
+            .contains("changes the w_u → z gain of the exact model"));
+        assert!(e8.statement.contains("it raises it a little"));
+    }
+
+    #[test]
+    fn the_e8_summary_takes_the_steady_gain_of_the_peak_sines() {
+        let run = |hinf_on, kind, at: f64, steady| EmpiricalGain {
+            signal: "s".into(),
+            kind,
+            frequency: Some(7.0),
+            hinf_on,
+            derivatives: DerivativeModel::Nominal,
+            horizon: 1.0,
+            signal_bound: 1.0,
+            sliding_guaranteed: true,
+            gamma_hat: 0.1,
+            steady_window: Some([0.5, 1.0]),
+            steady_gamma_hat: Some(steady),
+            gain_at_frequency: Some(at),
+            true_norm: 0.3,
+            rhs_evals: 0,
+        };
+        let runs = [
+            run(true, SignalKind::Sine, 0.2, 0.19), // not at the peak
+            run(true, SignalKind::Sine, 0.3, 0.29),
+            run(false, SignalKind::Sine, 0.3, 0.28),
+        ];
+        let e8 = e8_summary(
+            DerivativeModel::Nominal,
+            &gains([0.2, 0.2], [0.3, 0.3]),
+            &runs,
+        );
+        assert_eq!(e8.empirical_peak, Some([0.29, 0.28]));
+        assert!(e8.statement.contains("γ̂ = 0.29 with u0, 0.28 without."));
+        // Without the peak run of one setting there is no pair.
+        let e8 = e8_summary(
+            DerivativeModel::Nominal,
+            &gains([0.2, 0.2], [0.3, 0.3]),
+            &runs[..2],
+        );
+        assert_eq!(e8.empirical_peak, None);
+    }
+
+    #[test]
+    fn a_gamma_hat_above_the_norm_is_a_finding_with_its_reason() {
+        let e = |gamma_hat, sliding_guaranteed| EmpiricalGain {
+            signal: "noise".into(),
+            kind: SignalKind::Noise,
+            frequency: None,
+            hinf_on: false,
+            derivatives: DerivativeModel::Nominal,
+            horizon: 6.0,
+            signal_bound: 4.0,
+            sliding_guaranteed,
+            gamma_hat,
+            steady_window: None,
+            steady_gamma_hat: None,
+            gain_at_frequency: None,
+            true_norm: 0.25,
+            rhs_evals: 0,
+        };
+        assert_eq!(exceeded_norm_finding(&e(0.25 * 1.0009, true)), None);
+        let numerical = exceeded_norm_finding(&e(0.26, true)).unwrap();
+        assert!(numerical.contains("numerical error"));
+        let no_sliding = exceeded_norm_finding(&e(0.26, false)).unwrap();
+        assert!(no_sliding.contains("the ISM condition fails"));
+    }
+
+    #[test]
+    fn the_certified_gamma_against_the_true_gains() {
+        let e8 = e8_summary(
+            DerivativeModel::Nominal,
+            &gains([0.2, 0.2], [0.25, 0.28]),
+            &[],
+        );
+        let bounds = true_gain_findings(0.3, &e8);
+        assert_eq!(bounds.len(), 1);
+        assert!(bounds[0].contains("0.2 — below the certified 0.3"));
+        let between = true_gain_findings(0.22, &e8);
+        assert_eq!(between.len(), 2);
+        assert!(between[1].contains("whose true gain is 0.25 with u0 (0.28 without)"));
+        let under = true_gain_findings(0.1, &e8);
+        assert!(under[0].contains("ABOVE the certified 0.1"));
+    }
+}

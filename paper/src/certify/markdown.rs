@@ -167,3 +167,55 @@ fn write_findings(md: &mut String, certs: &[(&str, &ScenarioCertificate)]) {
         let _ = writeln!(md, "* {label}: {}", h.e8.statement);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::certify::fixtures::{certificate_with_runs, numbers_not_in_json};
+
+    #[test]
+    fn every_number_of_the_table_is_in_the_json_it_came_from() {
+        let cert = certificate_with_runs();
+        let md = markdown_section(&[("set 1 [67]", &cert)]);
+        let json = serde_json::to_value(&cert).unwrap();
+        let h = cert.hinf.as_ref().unwrap();
+        // The margin of the first bullet is a difference of two JSON numbers.
+        let exact = h.true_gain(DerivativeModel::Exact, true).unwrap().value;
+        let margin = fmt_g(h.exact.smallest_gamma.unwrap() - exact);
+        let text = md.replace(&format!("(margin {margin})"), "");
+        let missing = numbers_not_in_json(&text, &json);
+        // The intro's fixed ρ = 1, x(0) = 0, q_d = 0, w_m = 0 are values of the JSON too.
+        assert!(missing.is_empty(), "not in the JSON: {missing:?}\n{md}");
+    }
+
+    #[test]
+    fn one_column_per_certificate_and_a_dash_without_an_h_infinity_part() {
+        let ismh = certificate_with_runs();
+        let mut other = ismh.clone();
+        other.hinf = None;
+        let md = markdown_section(&[("a", &ismh), ("b", &other)]);
+        let rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| ")).collect();
+        assert_eq!(rows[0], "| | a | b |");
+        // Header, 3 certified rows, 4 true gains, the derivative model, 2 × 2 empirical.
+        assert_eq!(rows.len(), 1 + 3 + 4 + 1 + 4);
+        for row in &rows[1..] {
+            assert_eq!(row.matches(" | ").count(), 2, "{row}");
+            assert!(row.ends_with(" | — |"), "{row}");
+        }
+        let largest = rows
+            .iter()
+            .find(|r| r.contains("largest empirical γ̂ over the runs from rest, with u0"))
+            .unwrap();
+        let h = ismh.hinf.as_ref().unwrap();
+        let best = h
+            .empirical
+            .iter()
+            .filter(|e| e.hinf_on)
+            .map(|e| e.gamma_hat);
+        let best = best.fold(f64::NEG_INFINITY, f64::max);
+        assert!(largest.contains(&fmt_g(best)));
+        // Bullets only for the certificate with an H∞ part.
+        assert_eq!(md.matches("\n* a: ").count(), 2);
+        assert_eq!(md.matches("\n* b: ").count(), 0);
+    }
+}

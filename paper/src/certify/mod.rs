@@ -77,3 +77,6 @@ pub use types::{
     E8Summary, EmpiricalGain, GainCondition, GammaBound, HinfReport, ScenarioCertificate,
     SignalKind, TrueGain,
 };
+
+#[cfg(test)]
+mod fixtures;

@@ -86,3 +86,96 @@ impl CertifyOptions {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The message of a usage error, or a failure of the test.
+    fn usage(options: CertifyOptions) -> String {
+        match options.validate() {
+            Err(CliError::Usage(message)) => message,
+            other => panic!("expected a usage error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_defaults_are_valid() {
+        assert!(CertifyOptions::default().validate().is_ok());
+    }
+
+    #[test]
+    fn each_bad_setting_is_named() {
+        let d = CertifyOptions::default;
+        for (options, named) in [
+            (
+                CertifyOptions {
+                    rho: Some(0.0),
+                    ..d()
+                },
+                "--rho",
+            ),
+            (
+                CertifyOptions {
+                    rho: Some(f64::NAN),
+                    ..d()
+                },
+                "--rho",
+            ),
+            (
+                CertifyOptions {
+                    epsilon: f64::INFINITY,
+                    ..d()
+                },
+                "--epsilon",
+            ),
+            (
+                CertifyOptions {
+                    step: Some(-1e-4),
+                    ..d()
+                },
+                "--step",
+            ),
+            (
+                CertifyOptions {
+                    periods: 1,
+                    window_periods: 1,
+                    ..d()
+                },
+                "periods = 1",
+            ),
+            (
+                CertifyOptions {
+                    window_periods: 0,
+                    ..d()
+                },
+                "window_periods = 0",
+            ),
+            (
+                CertifyOptions {
+                    periods: 20,
+                    window_periods: 11,
+                    ..d()
+                },
+                "window_periods = 11",
+            ),
+            (
+                CertifyOptions {
+                    horizon: 0.0,
+                    ..d()
+                },
+                "horizon",
+            ),
+        ] {
+            let message = usage(options);
+            assert!(message.contains(named), "{message} should name {named}");
+        }
+        // The window may be half of the run, not more.
+        let half = CertifyOptions {
+            periods: 20,
+            window_periods: 10,
+            ..d()
+        };
+        assert!(half.validate().is_ok());
+    }
+}

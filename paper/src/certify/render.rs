@@ -286,3 +286,75 @@ fn render_empirical(out: &mut String, h: &HinfReport) {
         );
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::certify::fixtures::{certificate_with_runs, numbers_not_in_json};
+
+    #[test]
+    fn every_number_of_the_text_is_in_the_json_it_came_from() {
+        let cert = certificate_with_runs();
+        let text = render_text(&cert);
+        let json = serde_json::to_value(&cert).unwrap();
+        let missing = numbers_not_in_json(&text, &json);
+        assert!(missing.is_empty(), "not in the JSON: {missing:?}\n{text}");
+    }
+
+    #[test]
+    fn the_text_has_every_part_of_the_certificate() {
+        let cert = certificate_with_runs();
+        let text = render_text(&cert);
+        let h = cert.hinf.as_ref().unwrap();
+        for c in &cert.conditions {
+            assert!(text.contains(&c.statement));
+        }
+        for f in &cert.findings {
+            assert!(text.contains(&format!("  * {f}\n")));
+        }
+        // One line per true gain and per empirical run, the failing ISM condition marked.
+        assert_eq!(text.matches("    exact     ").count(), 2);
+        assert_eq!(text.matches("    nominal   ").count(), 2);
+        for e in &h.empirical {
+            let line = text.lines().find(|l| l.contains(&e.signal)).unwrap();
+            assert_eq!(
+                line.ends_with("(ISM condition fails for this W_u)"),
+                !e.sliding_guaranteed
+            );
+            assert!(line.contains(&fmt_g(e.gamma_hat)));
+        }
+        assert!(text.contains(&format!("Erratum E8: {}", h.e8.statement)));
+        let mut without = cert.clone();
+        if let Some(h) = without.hinf.as_mut() {
+            h.empirical.clear();
+        }
+        assert!(render_text(&without).contains("  empirical: not simulated\n"));
+    }
+
+    #[test]
+    fn table_columns_line_up() {
+        let cert = certificate_with_runs();
+        let text = render_text(&cert);
+        let width = |l: &str| l.chars().count();
+        let rows: Vec<&str> = text
+            .lines()
+            .skip_while(|l| !l.contains("‖T‖∞  peak rad/s"))
+            .take(5)
+            .collect();
+        assert!(rows.iter().all(|r| width(r) == width(rows[0])), "{rows:#?}");
+        assert_eq!(width(rows[0]), 4 + 9 + 4 + 10 + 11 + 10 + 11 + 5);
+    }
+
+    #[test]
+    fn numbers_have_seven_significant_digits() {
+        assert_eq!(fmt_g(0.0), "0");
+        assert_eq!(fmt_g(0.20199517462), "0.2019952");
+        assert_eq!(fmt_g(122.91414), "122.9141");
+        assert_eq!(fmt_g(632500.0), "632500");
+        assert_eq!(fmt_g(6299999.4), "6.299999e6");
+        assert_eq!(fmt_g(0.00012345678), "1.234568e-4");
+        assert_eq!(fmt_g(-0.95), "-0.95");
+        assert_eq!(fmt_g(f64::INFINITY), "inf");
+        assert_eq!(opt(None), "—");
+    }
+}

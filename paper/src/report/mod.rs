@@ -21,7 +21,7 @@ use crate::certify::{certify, CertifyOptions, ScenarioCertificate};
 mod figures;
 mod numbers;
 mod runs;
-mod scenarios;
+pub(crate) mod scenarios;
 mod sections;
 
 pub use scenarios::SCENARIOS;

@@ -94,3 +94,56 @@ pub(super) fn fmt4(v: f64) -> String {
         format!("{v:.4}")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ismh::Metrics;
+    use ismh_scenario::builtin::fjr::fjr_naming;
+    use std::f64::consts::TAU;
+
+    /// x3 = A sin(2πt/P) sampled 1000 times a period for 4 periods.
+    fn sine_run(amplitude: f64, period: f64) -> DynRun {
+        let mut data = Vec::new();
+        for k in 0..=4000 {
+            let t = k as f64 * period / 1000.0;
+            data.extend([t, amplitude * (TAU * t / period).sin()]);
+        }
+        DynRun {
+            controller: "sine".into(),
+            columns: vec!["t".into(), "x3".into()],
+            data,
+            metrics: Metrics::default(),
+            naming: fjr_naming(),
+            failure: None,
+        }
+    }
+
+    #[test]
+    fn window_figures_of_a_sine_are_its_rms_peak_and_variation() {
+        let (a, p) = (0.3, 0.5);
+        let run = sine_run(a, p);
+        // Whole periods [P, 3P): RMS A/√2, peak A, total variation 4A per period.
+        let w = window(&run, "x3", p, 3.0 * p - 1e-9);
+        assert!((w.rms - a / 2f64.sqrt()).abs() < 1e-9 * a);
+        assert!((w.max_abs - a).abs() < 1e-12);
+        let span = 2.0 * p - p / 1000.0;
+        let tv = 4.0 * a * 2.0 - a * (TAU / 1000.0).sin();
+        assert!((w.tv_per_s - tv / span).abs() < 1e-6 * tv / span);
+        assert!(window(&run, "x3", 10.0, 11.0).rms.is_nan());
+        assert!(window(&run, "x1", 0.0, 1.0).max_abs.is_nan());
+    }
+
+    #[test]
+    fn verdicts_and_formats() {
+        assert_eq!(verdict2(true, true), verdict(true));
+        assert_eq!(verdict2(false, false), verdict(false));
+        assert_eq!(verdict2(false, true), "**holds in simulation 2 only**");
+        assert_eq!(sig7(0.20199517), "0.2019952");
+        assert_eq!(sig7(25.073091), "25.07309");
+        assert_eq!(fmt4(0.0), "0.0000");
+        assert_eq!(fmt4(1.25), "1.2500");
+        assert_eq!(fmt4(1.25e-4), "1.250e-4");
+        assert_eq!(fmt4(12500.0), "1.250e4");
+    }
+}

@@ -59,7 +59,7 @@ fn embedded(file: &str) -> Result<&'static str> {
 
 /// The embedded `file` with these keys replaced, `simulation.end` set to `horizon`
 /// (when given) and `metadata.name` to `key`, checked.
-pub(super) fn variant(
+pub(crate) fn variant(
     key: &str,
     file: &str,
     overrides: &[(&str, toml::Value)],
