@@ -1,4 +1,4 @@
-//! The paper's simulation study (spec §8): plant, disturbances, references and gains of
+//! The paper's simulation study (docs/method.md §8): plant, disturbances, references and gains of
 //! simulations 1 and 2 and of Figure 7, and a runner with the integrator and controller
 //! mode as options.
 
@@ -94,7 +94,7 @@ impl PaperSimulation {
     }
 }
 
-/// The paper's matched disturbance: a square wave of amplitude 1 at 1 rad/s (spec §8).
+/// The paper's matched disturbance: a square wave of amplitude 1 at 1 rad/s (docs/method.md §8).
 pub fn paper_matched() -> [Square<f64>; 1] {
     [Square {
         amplitude: 1.0,
@@ -103,7 +103,7 @@ pub fn paper_matched() -> [Square<f64>; 1] {
     }]
 }
 
-/// The paper's unmatched disturbance: w_u = sin t (spec §8).
+/// The paper's unmatched disturbance: w_u = sin t (docs/method.md §8).
 pub fn paper_unmatched() -> [Sine<f64>; 1] {
     [Sine {
         amplitude: 1.0,

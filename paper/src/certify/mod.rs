@@ -1,9 +1,9 @@
 //! `ismh certify`: what a scenario's gains guarantee, and whether the guarantee means
 //! anything for the controller as it runs.
 //!
-//! For every scenario: the ISM gain conditions of its controller (spec §2, \[11\]; for
+//! For every scenario: the ISM gain conditions of its controller (docs/method.md §2, \[11\]; for
 //! Cao–Xu \[63\]) with their margins. For an `ismh_fjr` scenario also the H∞ certificate
-//! of the certificate specification and the L2 gain w_u → z, z = (u0, ρx), three ways:
+//! of docs/method.md §6 and the L2 gain w_u → z, z = (u0, ρx), three ways:
 //!
 //! 1. **Certified** — the smallest γ at the weight ρ certified by the exact HJI test and
 //!    by the paper's sufficient \[49\] ([`smallest_gamma`]), with inf γ/ρ and the feasible
@@ -12,8 +12,8 @@
 //! 2. **True** — the H∞ norm of the linear closed loop on the ideal sliding manifold
 //!    ([`closed_loop_gain`], Hamiltonian iteration), cross-checked by a frequency sweep,
 //!    for both derivative models (exact: the error system \[35\]–\[36\]; nominal: the
-//!    system in (x1, x2, x3, x̂4) the realisable controller actually runs, certificate
-//!    specification, last section) and with the H∞ term on and off. The certificate is
+//!    system in (x1, x2, x3, x̂4) the realisable controller actually runs,
+//!    docs/method.md §6.8) and with the H∞ term on and off. The certificate is
 //!    a statement about the exact model.
 //! 3. **Empirical** — γ̂ = ‖z‖₂/‖w_u‖₂ from simulations of the scenario from rest with
 //!    q_d = 0 (so every error starts at 0, x(t0) = 0) and w_m = 0, for several w_u: a

@@ -11,8 +11,8 @@ pub struct CertifyOptions {
     /// `simulation.output_weight`.
     pub rho: Option<f64>,
     /// Penalty ε of F = ε‖x‖² at which the certificate of the scenario's own
-    /// (γ, β2, β5) is evaluated (default 0.05, the certificate specification's feasible
-    /// point). The γ searches do not use it (they take ε → 0⁺).
+    /// (γ, β2, β5) is evaluated (default 0.05, the feasible point of docs/method.md
+    /// §6.6). The γ searches do not use it (they take ε → 0⁺).
     pub epsilon: f64,
     /// Run the simulations (the empirical γ̂); without them only the analysis is done.
     pub simulate: bool,

@@ -209,7 +209,7 @@ pub struct HinfReport {
     pub exact: GammaBound,
     /// Smallest certified γ, paper's \[49\].
     pub paper49: GammaBound,
-    /// The closed-form true gain of the exact model (certificate specification).
+    /// The closed-form true gain of the exact model (docs/method.md §6.7, (6.3)).
     pub closed_form_gain: f64,
     /// True gains: exact and nominal models, u0 on and off.
     pub true_gains: Vec<TrueGain>,

@@ -76,7 +76,7 @@ pub(super) fn verdict2(sim1: bool, sim2: bool) -> &'static str {
     }
 }
 
-/// Seven significant digits (the precision of the certificate specification's tables).
+/// Seven significant digits (the precision of the tables of docs/method.md §6.6–§6.8).
 pub(super) fn sig7(v: f64) -> String {
     if v.is_finite() && v != 0.0 {
         let decimals = (6.0 - v.abs().log10().floor()).clamp(0.0, 12.0) as usize;
