@@ -64,8 +64,12 @@ impl CertifyOptions {
                 return bad("--rho", r, "finite and > 0 (the weight ρ of z = (u0, ρx))");
             }
         }
-        if !self.epsilon.is_finite() {
-            return bad("--epsilon", self.epsilon, "finite");
+        if !(self.epsilon.is_finite() && self.epsilon > 0.0) {
+            return bad(
+                "--epsilon",
+                self.epsilon,
+                "finite and > 0 (F = ε‖x‖² must be positive definite, docs/method.md §3)",
+            );
         }
         if let Some(h) = self.step {
             if !(h.is_finite() && h > 0.0) {
@@ -125,6 +129,20 @@ mod tests {
             (
                 CertifyOptions {
                     epsilon: f64::INFINITY,
+                    ..d()
+                },
+                "--epsilon",
+            ),
+            (
+                CertifyOptions {
+                    epsilon: -1.0,
+                    ..d()
+                },
+                "--epsilon",
+            ),
+            (
+                CertifyOptions {
+                    epsilon: 0.0,
                     ..d()
                 },
                 "--epsilon",
