@@ -32,6 +32,8 @@ macro_rules! say {
     }};
 }
 
+mod cluster;
+
 /// ismh — integral sliding-mode + nonlinear H∞ control experiments from scenario files.
 #[derive(Debug, Parser)]
 #[command(name = "ismh", version, about, long_about = None)]
@@ -136,15 +138,81 @@ pub enum Command {
     /// so nothing is lost if the sweep is stopped, and `--resume` completes it.
     Sweep(SweepArgs),
     /// Merge the results folders of sweep shards into one (sorted by run id: the same
-    /// file a single unsharded sweep writes).
+    /// file a single unsharded sweep writes). Every folder must hold a shard of the same
+    /// sweep; missing shards or runs are listed and refused unless --allow-partial.
     SweepMerge {
-        /// Folders written by `ismh sweep --shard I/N`.
+        /// Folders written by `ismh sweep --shard I/N`, or the folder of a cluster sweep
+        /// (with cluster.json), which stands for all its shards.
         #[arg(required = true)]
         folders: Vec<PathBuf>,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Merge what is there even if shards or runs are missing (the output can be
+        /// completed later with `ismh sweep … --resume --out` on it).
+        #[arg(long)]
+        allow_partial: bool,
     },
+    /// Sweeps on a cluster: Slurm job arrays (submit, resubmit) and the status of a
+    /// sweep's folder.
+    #[command(subcommand)]
+    Cluster(ClusterCommand),
+}
+
+/// The `ismh cluster` commands.
+#[derive(Debug, Subcommand)]
+pub enum ClusterCommand {
+    /// Write (and with --submit, submit) a Slurm array job of N shards of a sweep plus a
+    /// merge job that runs after it; the sweep's folder --out declares the split.
+    Submit(ClusterSubmitArgs),
+    /// Submit again only the shards of a cluster sweep that are not complete (and a new
+    /// merge job after them).
+    Resubmit {
+        /// The cluster sweep's folder (with cluster.json).
+        folder: PathBuf,
+        /// Submit with sbatch (otherwise print the commands).
+        #[arg(long)]
+        submit: bool,
+    },
+    /// Shards done, runs done/failed/remaining, throughput and ETA of a sweep, read from
+    /// its folder (a cluster sweep's folder or one sweep folder); needs no scheduler.
+    Status {
+        /// The folder.
+        folder: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Options of `ismh cluster submit`.
+#[derive(Debug, clap::Args)]
+pub struct ClusterSubmitArgs {
+    /// The sweep (as for `ismh sweep`; --out is the cluster sweep's folder).
+    #[command(flatten)]
+    pub sweep: SweepArgs,
+    /// Number of shards (array tasks).
+    #[arg(long)]
+    pub shards: u64,
+    /// Submit with sbatch (otherwise write the scripts and print the commands).
+    #[arg(long)]
+    pub submit: bool,
+    /// Slurm partition (default: the cluster's default partition).
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Time limit per task in minutes (default: from a probe run of each scenario).
+    #[arg(long)]
+    pub time: Option<u64>,
+    /// Memory per task in MB (default: from the trajectory bound of a probe run).
+    #[arg(long)]
+    pub mem: Option<u64>,
+    /// Another #SBATCH option for both jobs, e.g. --sbatch=--account=abc (repeatable).
+    #[arg(long = "sbatch", value_name = "OPTION", allow_hyphen_values = true)]
+    pub sbatch: Vec<String>,
+    /// The ismh program the tasks run (default: this one; it must be reachable from the
+    /// compute nodes).
+    #[arg(long)]
+    pub program: Option<PathBuf>,
 }
 
 /// Options of `ismh sweep`.
@@ -173,12 +241,20 @@ pub struct SweepArgs {
     /// Continue the sweep already in --out, skipping the runs it has.
     #[arg(long)]
     pub resume: bool,
-    /// Run only part I of N (runs with id mod N = I), for spreading a sweep over machines.
-    #[arg(long, value_name = "I/N")]
+    /// Run only part I of N (runs with id mod N = I), for spreading a sweep over machines;
+    /// `slurm`: the shard of this Slurm array task, by the split declared in --out
+    /// (cluster.json; the first array declares it), into --out/shard-NNNN.
+    #[arg(long, value_name = "I/N|slurm")]
     pub shard: Option<String>,
     /// Worker threads (default: one per core).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Most runs the sweep may plan (a guard against a typo in --samples or a grid).
+    #[arg(long, default_value_t = ismh_sweep::DEFAULT_MAX_RUNS)]
+    pub max_runs: u64,
+    /// If another sweep is writing --out, wait for it to end instead of refusing.
+    #[arg(long)]
+    pub wait: bool,
 }
 
 /// Parses the process arguments and runs; the exit code is 0 on success, 2 for bad
@@ -251,47 +327,90 @@ pub fn execute(cli: &Cli) -> Result<()> {
             certify_command(files, &options, *json, quiet)
         }
         Command::Sweep(args) => sweep_command(args, quiet),
-        Command::SweepMerge { folders, out } => {
-            let n = ismh_sweep::merge(folders, out)?;
-            let records = ismh_sweep::read_records(&out.join("results.jsonl"))?;
-            ismh_sweep::write_summary(out, &records)?;
-            if !quiet {
-                say!("merged {n} runs into {}", out.display());
-            }
-            Ok(())
-        }
+        Command::SweepMerge {
+            folders,
+            out,
+            allow_partial,
+        } => merge_command(folders, out, *allow_partial, quiet),
+        Command::Cluster(c) => cluster::command(c, quiet),
     }
 }
 
-fn sweep_command(args: &SweepArgs, quiet: bool) -> Result<()> {
-    use ismh_sweep::{parse_sample, parse_set, parse_shard, run_sweep, SweepOptions, SweepPlan};
+fn merge_command(folders: &[PathBuf], out: &Path, allow_partial: bool, quiet: bool) -> Result<()> {
+    let options = ismh_sweep::MergeOptions { allow_partial };
+    let outcome = ismh_sweep::merge(folders, out, &options)?;
+    let records = ismh_sweep::read_records(&out.join("results.jsonl"))?;
+    ismh_sweep::write_summary(out, &records)?;
+    if !outcome.missing.is_empty() {
+        eprintln!(
+            "warning: partial merge, {} of {} runs; missing: {}",
+            outcome.runs,
+            outcome.planned,
+            outcome.missing.join(", ")
+        );
+    }
+    if !quiet {
+        say!("merged {} runs into {}", outcome.runs, out.display());
+    }
+    Ok(())
+}
+
+fn sweep_plan(args: &SweepArgs) -> Result<ismh_sweep::SweepPlan> {
+    use ismh_sweep::{parse_sample, parse_set, SweepPlan};
     let grid = args
         .set
         .iter()
         .map(|s| parse_set(s))
-        .collect::<Result<Vec<_>>>()?;
+        .collect::<ismh_sweep::Result<Vec<_>>>()?;
     let samples = args
         .sample
         .iter()
         .map(|s| parse_sample(s))
-        .collect::<Result<Vec<_>>>()?;
-    let shard = args
-        .shard
-        .as_deref()
-        .map(parse_shard)
-        .transpose()?
-        .unwrap_or((0, 1));
-    let plan = SweepPlan::new(&args.files, grid, samples, args.samples, args.seed)?;
+        .collect::<ismh_sweep::Result<Vec<_>>>()?;
+    Ok(SweepPlan::with_limit(
+        &args.files,
+        grid,
+        samples,
+        (args.samples, args.seed),
+        args.max_runs,
+    )?)
+}
+
+fn sweep_command(args: &SweepArgs, quiet: bool) -> Result<()> {
+    use ismh_sweep::{parse_shard, run_sweep, SweepError, SweepOptions};
+    let plan = sweep_plan(args)?;
+    let (shard, out) = match args.shard.as_deref().map(str::trim) {
+        Some("slurm") => {
+            let sweep = ismh_sweep::SweepDefinition::of(&plan)?;
+            let env = |k: &str| std::env::var(k).ok();
+            let (shard, dir) = ismh_sweep::slurm::slurm_shard(&args.out, &sweep, &env)?;
+            ((shard.index, shard.count), dir)
+        }
+        Some(s) => (parse_shard(s)?, args.out.clone()),
+        None => ((0, 1), args.out.clone()),
+    };
     let options = SweepOptions {
-        out: args.out.clone(),
+        out: out.clone(),
         resume: args.resume,
         shard,
         threads: args.threads,
         quiet,
     };
-    let outcome = run_sweep(&plan, &options)?;
-    let records = ismh_sweep::read_records(&args.out.join("results.jsonl"))?;
-    let files = ismh_sweep::write_summary(&args.out, &records)?;
+    let mut told = false;
+    let outcome = loop {
+        match run_sweep(&plan, &options) {
+            Err(SweepError::Locked { folder, holder }) if args.wait => {
+                if !told && !quiet {
+                    eprintln!("waiting for {holder} to finish with {}", folder.display());
+                }
+                told = true;
+                std::thread::sleep(std::time::Duration::from_millis(500));
+            }
+            other => break other?,
+        }
+    };
+    let records = ismh_sweep::read_records(&out.join("results.jsonl"))?;
+    let files = ismh_sweep::write_summary(&out, &records)?;
     if !quiet {
         say!(
             "{} runs planned, {} already done, {} run now, {} not ok; results in {}",
@@ -299,7 +418,7 @@ fn sweep_command(args: &SweepArgs, quiet: bool) -> Result<()> {
             outcome.skipped,
             outcome.ran,
             outcome.not_ok,
-            args.out.display()
+            out.display()
         );
         for f in files {
             say!("  {}", f.display());
