@@ -157,11 +157,8 @@ fn killed_then_resumed(signal: Option<&str>) {
         .lines()
         .map(|l| serde_json::from_str(l).expect("a torn line"))
         .collect();
-    assert!(
-        !partial.is_empty() && partial.len() < 12,
-        "{} records",
-        partial.len()
-    );
+    // (All 12 when the kill came during the final rewrite.)
+    assert!(!partial.is_empty(), "no record before the kill");
     assert!(text.ends_with('\n'));
     // Without --resume the folder is not overwritten.
     let o = sweep(&file, &out, &[]);
@@ -246,4 +243,296 @@ fn bad_sweep_arguments_are_refused_before_anything_is_written() {
         );
         assert!(!out.exists(), "{args:?}");
     }
+}
+
+fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn merge(inputs: &[PathBuf], out: &Path, extra: &[&str]) -> std::process::Output {
+    ismh()
+        .args(["sweep-merge", "--quiet"])
+        .args(inputs)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn tree_bytes(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut v: Vec<(PathBuf, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file())
+        .map(|p| (p.clone(), std::fs::read(&p).unwrap()))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn resume_refuses_another_sweep_and_says_what_differs() {
+    let dir = temp("ident");
+    let file = scenario(&dir, 0.2);
+    let out = dir.join("out");
+    assert!(sweep(&file, &out, &[]).status.success());
+    let before = bytes(&out);
+    // Another grid, another seed, another shard: each refused, naming the field.
+    for (extra, word) in [
+        (&["--set", "controller.k_pc=1,2,3"][..], "grid"),
+        (&["--seed", "8"], "--seed 7, not 8"),
+        (&["--shard", "0/2"], "shard"),
+    ] {
+        let mut c = ismh();
+        c.args(["sweep", "--quiet"]).arg(&file);
+        if extra[0] == "--set" {
+            c.args(extra);
+        } else {
+            c.args([
+                "--set",
+                "plant.k=90:110:10",
+                "--sample",
+                "plant.J=normal(0.02,0.001)",
+            ]);
+            c.args(extra);
+        }
+        let seed_given = extra.contains(&"--seed");
+        c.args(["--samples", "4"]);
+        if !seed_given {
+            c.args(["--seed", "7"]);
+        }
+        let o = c.arg("--resume").arg("--out").arg(&out).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains("another sweep") && e.contains(word), "{e}");
+        assert_eq!(bytes(&out), before, "{extra:?} changed the folder");
+    }
+    // An edited scenario file: the changed key is named.
+    let text = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(&file, text.replace("k_pc = 50.0", "k_pc = 51.0")).unwrap();
+    let o = sweep(&file, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("controller.k_pc was 50.0, now 51.0"), "{}", stderr(&o));
+    assert_eq!(bytes(&out), before);
+}
+
+#[test]
+fn merge_refuses_foreign_and_missing_shards_and_never_changes_its_inputs() {
+    let dir = temp("merge");
+    let file = scenario(&dir, 0.2);
+    let whole = dir.join("whole");
+    assert!(sweep(&file, &whole, &[]).status.success());
+    let shard = |i: usize, extra: &[&str]| {
+        let out = dir.join(format!("s{i}{}", extra.join("")));
+        let o = sweep(&file, &out, &[&["--shard", &format!("{i}/3")][..], extra].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        out
+    };
+    let shards: Vec<PathBuf> = (0..3).map(|i| shard(i, &[])).collect();
+    let foreign = {
+        let out = dir.join("foreign");
+        let mut c = ismh();
+        c.args(["sweep", "--quiet"]).arg(&file).args([
+            "--set",
+            "plant.k=90:110:10",
+            "--sample",
+            "plant.J=normal(0.02,0.001)",
+            "--samples",
+            "4",
+            "--seed",
+            "8",
+            "--shard",
+            "2/3",
+            "--out",
+        ]);
+        assert!(c.arg(&out).output().unwrap().status.success());
+        out
+    };
+    // A shard of another seed.
+    let out = dir.join("m1");
+    let o = merge(&[shards[0].clone(), shards[1].clone(), foreign], &out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--seed 7, not 8"), "{}", stderr(&o));
+    // Two of three shards: refused, naming the missing one …
+    let o = merge(&shards[..2], &out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("shard 2/3 (no folder given)"), "{}", stderr(&o));
+    assert!(!out.join("results.jsonl").exists());
+    // … merged with --allow-partial, and then completed by a resume to the same bytes.
+    let o = merge(&shards[..2], &out, &["--allow-partial"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("partial merge, 8 of 12 runs"), "{}", stderr(&o));
+    let o = sweep(&file, &out, &["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(bytes(&out), bytes(&whole));
+    // A torn record at the end of a shard: the shard is incomplete, the input untouched.
+    let mut torn = std::fs::read(shards[2].join("results.jsonl")).unwrap();
+    let cut = torn.len() - 40;
+    torn.truncate(cut);
+    std::fs::write(shards[2].join("results.jsonl"), &torn).unwrap();
+    let inputs_before: Vec<_> = shards.iter().map(|s| tree_bytes(s)).collect();
+    let out = dir.join("m2");
+    let o = merge(&shards, &out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("1 of 4 runs missing"), "{}", stderr(&o));
+    assert!(merge(&shards, &out, &["--allow-partial"]).status.success());
+    let inputs_after: Vec<_> = shards.iter().map(|s| tree_bytes(s)).collect();
+    assert!(inputs_before == inputs_after, "an input of sweep-merge was modified");
+    // The same shard twice.
+    let o = merge(&[shards[0].clone(), shards[0].clone()], &dir.join("m3"), &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("given twice"), "{}", stderr(&o));
+}
+
+#[test]
+fn plan_sizes_are_checked_and_never_panic_or_overflow() {
+    let dir = temp("size");
+    let file = scenario(&dir, 0.2);
+    let out = dir.join("out");
+    for (args, word) in [
+        (&["--set", "plant.k=0:1:1e-300"][..], "more than 1000000"),
+        (&["--set", "plant.k=-1e308:1e308:1"], "more than 1000000"),
+        (&["--samples", "9223372036854775809"], "more than the limit"),
+        (&["--samples", "9223372036854775808"], "more than the limit"),
+        (&["--samples", "100000000000"], "more than the limit"),
+        (&["--samples", "0"], "at least 1 sample"),
+        (
+            &[
+                "--samples",
+                "18446744073709551615",
+                "--set",
+                "plant.k=1,2",
+                "--max-runs",
+                "18446744073709551615",
+            ],
+            "more than 2^64",
+        ),
+    ] {
+        let o = ismh()
+            .args(["sweep", "--quiet"])
+            .arg(&file)
+            .args(args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(word), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+        assert!(!out.exists(), "{args:?}");
+    }
+    // The limit can be raised by who means it (and lowered).
+    let o = ismh()
+        .args(["sweep", "--quiet"])
+        .arg(&file)
+        .args(["--samples", "3", "--max-runs", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("3 runs, more than the limit of 2"), "{}", stderr(&o));
+}
+
+#[test]
+fn the_csv_header_does_not_depend_on_which_record_finished_first() {
+    // Run 0 is invalid (no metrics); with one thread it finishes first.
+    let dir = temp("csv");
+    let file = scenario(&dir, 0.3);
+    let run = |out: &Path, extra: &[&str]| {
+        ismh()
+            .args(["sweep", "--quiet"])
+            .arg(&file)
+            .args(["--set", "plant.J=-0.02,0.02,0.021,0.022", "--out"])
+            .arg(out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let reference = dir.join("reference");
+    assert!(run(&reference, &[]).status.success());
+    let (_, csv) = bytes(&reference);
+    let header = csv.lines().next().unwrap().to_string();
+    assert!(header.contains("rms_x1"), "{header}");
+    // Live: once a valid record is in, the header is the final one, and every row has
+    // as many fields as the header.
+    let out = dir.join("live");
+    let mut child = ismh()
+        .args(["sweep", "--quiet"])
+        .arg(&file)
+        .args(["--set", "plant.J=-0.02,0.02,0.021,0.022", "--threads", "1", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let mut seen = false;
+    while start.elapsed() < Duration::from_secs(60) {
+        let text = std::fs::read_to_string(out.join("results.csv")).unwrap_or_default();
+        let lines: Vec<&str> = text.lines().collect();
+        if lines.len() >= 3 && text.ends_with('\n') {
+            assert_eq!(lines[0], header);
+            seen = true;
+            break;
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(seen, "never saw two rows of the live results.csv");
+}
+
+#[test]
+fn two_sweeps_into_one_folder_never_lose_records() {
+    let dir = temp("lock");
+    let file = scenario(&dir, 0.4);
+    let reference = dir.join("reference");
+    assert!(sweep(&file, &reference, &[]).status.success());
+    let out = dir.join("out");
+    let spawn = |extra: &[&str]| {
+        let mut c = ismh();
+        c.args(["sweep", "--quiet"])
+            .arg(&file)
+            .args([
+                "--set",
+                "plant.k=90:110:10",
+                "--sample",
+                "plant.J=normal(0.02,0.001)",
+            ])
+            .args(["--samples", "4", "--seed", "7", "--threads", "1", "--out"])
+            .arg(&out)
+            .args(extra)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        c.spawn().unwrap()
+    };
+    // Without --wait the second is refused, naming the folder and the holder.
+    let first = spawn(&["--resume"]);
+    let start = Instant::now();
+    while !out.join("sweep.lock").exists() && start.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    std::thread::sleep(Duration::from_millis(50));
+    let second = spawn(&["--resume"]).wait_with_output().unwrap();
+    let first = first.wait_with_output().unwrap();
+    assert!(first.status.success(), "{}", stderr(&first));
+    if !second.status.success() {
+        let e = stderr(&second);
+        assert_eq!(second.status.code(), Some(2), "{e}");
+        assert!(e.contains("in use by another sweep") && e.contains("pid "), "{e}");
+        assert!(e.contains(&out.display().to_string()), "{e}");
+    }
+    assert_eq!(bytes(&reference), bytes(&out));
+    // With --wait both finish, and nothing is lost.
+    let out2 = dir.join("out2");
+    std::fs::rename(&out, &out2).unwrap();
+    let a = spawn(&["--resume", "--wait"]);
+    let b = spawn(&["--resume", "--wait"]);
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    assert!(a.status.success(), "{}", stderr(&a));
+    assert!(b.status.success(), "{}", stderr(&b));
+    assert_eq!(bytes(&reference), bytes(&out));
 }
