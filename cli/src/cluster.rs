@@ -34,7 +34,11 @@ fn usage(msg: String) -> CliError {
 
 /// The `ismh sweep` command line of an array task.
 fn task_command(program: &Path, a: &SweepArgs, threads: usize) -> Vec<String> {
-    let mut w: Vec<String> = vec![program.display().to_string(), "--quiet".into(), "sweep".into()];
+    let mut w: Vec<String> = vec![
+        program.display().to_string(),
+        "--quiet".into(),
+        "sweep".into(),
+    ];
     w.extend(a.files.iter().map(|f| f.display().to_string()));
     for s in &a.set {
         w.extend(["--set".into(), s.clone()]);
@@ -75,7 +79,8 @@ fn submit(args: &ClusterSubmitArgs, quiet: bool) -> Result<()> {
     let a = &args.sweep;
     if a.shard.is_some() || a.resume || a.wait {
         return Err(usage(
-            "cluster submit: --shard, --resume and --wait belong to the tasks; give --shards N".into(),
+            "cluster submit: --shard, --resume and --wait belong to the tasks; give --shards N"
+                .into(),
         ));
     }
     let plan = crate::sweep_plan(a)?;
@@ -145,11 +150,23 @@ fn submit(args: &ClusterSubmitArgs, quiet: bool) -> Result<()> {
         );
     }
     let all: Vec<u64> = (0..decl.shards).collect();
-    finish(root, &scripts, &slurm::array_ids(&decl, &all), args.submit, quiet)
+    finish(
+        root,
+        &scripts,
+        &slurm::array_ids(&decl, &all),
+        args.submit,
+        quiet,
+    )
 }
 
 /// Submits, or prints how to.
-fn finish(root: &Path, scripts: &SlurmScripts, array: &str, submit: bool, quiet: bool) -> Result<()> {
+fn finish(
+    root: &Path,
+    scripts: &SlurmScripts,
+    array: &str,
+    submit: bool,
+    quiet: bool,
+) -> Result<()> {
     if submit {
         let s = slurm::submit(root, scripts, array)?;
         if !quiet {
@@ -224,5 +241,11 @@ fn resubmit(root: &Path, submit: bool, quiet: bool) -> Result<()> {
                 .join(", ")
         );
     }
-    finish(root, &scripts, &slurm::array_ids(&decl, &todo), submit, quiet)
+    finish(
+        root,
+        &scripts,
+        &slurm::array_ids(&decl, &todo),
+        submit,
+        quiet,
+    )
 }

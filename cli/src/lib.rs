@@ -164,7 +164,7 @@ pub enum Command {
 pub enum ClusterCommand {
     /// Write (and with --submit, submit) a Slurm array job of N shards of a sweep plus a
     /// merge job that runs after it; the sweep's folder --out declares the split.
-    Submit(ClusterSubmitArgs),
+    Submit(Box<ClusterSubmitArgs>),
     /// Submit again only the shards of a cluster sweep that are not complete (and a new
     /// merge job after them).
     Resubmit {

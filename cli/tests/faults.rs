@@ -218,16 +218,16 @@ mod sweep_faults {
     }
 
     fn resume(file: &Path, out: &Path) {
-        let o = sweep_command(file, out, None, &["--resume"]).output().unwrap();
+        let o = sweep_command(file, out, None, &["--resume"])
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
 
     /// Delays from a fixed splitmix sequence: random moments, the same on every run.
     fn moments(n: usize, max: Duration) -> Vec<Duration> {
         let mut g = ismh_sweep::SplitMix64::new(16);
-        (0..n)
-            .map(|_| max.mul_f64(g.next_f64()))
-            .collect()
+        (0..n).map(|_| max.mul_f64(g.next_f64())).collect()
     }
 
     #[test]
@@ -296,7 +296,10 @@ mod sweep_faults {
                     );
                 }
                 resume(&file, &out);
-                assert!(bytes(&out) == want, "{kib} KiB, SIGXFSZ ignored {ignore}: other bytes");
+                assert!(
+                    bytes(&out) == want,
+                    "{kib} KiB, SIGXFSZ ignored {ignore}: other bytes"
+                );
             }
         }
     }
@@ -309,7 +312,11 @@ mod sweep_faults {
         let out = dir.join("out");
         let children: Vec<_> = (0..4)
             .map(|i| {
-                let extra: &[&str] = if i % 2 == 0 { &["--resume"] } else { &["--resume", "--wait"] };
+                let extra: &[&str] = if i % 2 == 0 {
+                    &["--resume"]
+                } else {
+                    &["--resume", "--wait"]
+                };
                 sweep_command(&file, &out, None, extra).spawn().unwrap()
             })
             .collect();

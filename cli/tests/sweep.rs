@@ -313,7 +313,11 @@ fn resume_refuses_another_sweep_and_says_what_differs() {
     std::fs::write(&file, text.replace("k_pc = 50.0", "k_pc = 51.0")).unwrap();
     let o = sweep(&file, &out, &["--resume"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("controller.k_pc was 50.0, now 51.0"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("controller.k_pc was 50.0, now 51.0"),
+        "{}",
+        stderr(&o)
+    );
     assert_eq!(bytes(&out), before);
 }
 
@@ -325,7 +329,11 @@ fn merge_refuses_foreign_and_missing_shards_and_never_changes_its_inputs() {
     assert!(sweep(&file, &whole, &[]).status.success());
     let shard = |i: usize, extra: &[&str]| {
         let out = dir.join(format!("s{i}{}", extra.join("")));
-        let o = sweep(&file, &out, &[&["--shard", &format!("{i}/3")][..], extra].concat());
+        let o = sweep(
+            &file,
+            &out,
+            &[&["--shard", &format!("{i}/3")][..], extra].concat(),
+        );
         assert!(o.status.success(), "{}", stderr(&o));
         out
     };
@@ -357,12 +365,20 @@ fn merge_refuses_foreign_and_missing_shards_and_never_changes_its_inputs() {
     // Two of three shards: refused, naming the missing one …
     let o = merge(&shards[..2], &out, &[]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("shard 2/3 (no folder given)"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("shard 2/3 (no folder given)"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!out.join("results.jsonl").exists());
     // … merged with --allow-partial, and then completed by a resume to the same bytes.
     let o = merge(&shards[..2], &out, &["--allow-partial"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("partial merge, 8 of 12 runs"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("partial merge, 8 of 12 runs"),
+        "{}",
+        stderr(&o)
+    );
     let o = sweep(&file, &out, &["--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(bytes(&out), bytes(&whole));
@@ -378,9 +394,16 @@ fn merge_refuses_foreign_and_missing_shards_and_never_changes_its_inputs() {
     assert!(stderr(&o).contains("1 of 4 runs missing"), "{}", stderr(&o));
     assert!(merge(&shards, &out, &["--allow-partial"]).status.success());
     let inputs_after: Vec<_> = shards.iter().map(|s| tree_bytes(s)).collect();
-    assert!(inputs_before == inputs_after, "an input of sweep-merge was modified");
+    assert!(
+        inputs_before == inputs_after,
+        "an input of sweep-merge was modified"
+    );
     // The same shard twice.
-    let o = merge(&[shards[0].clone(), shards[0].clone()], &dir.join("m3"), &[]);
+    let o = merge(
+        &[shards[0].clone(), shards[0].clone()],
+        &dir.join("m3"),
+        &[],
+    );
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("given twice"), "{}", stderr(&o));
 }
@@ -431,7 +454,11 @@ fn plan_sizes_are_checked_and_never_panic_or_overflow() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("3 runs, more than the limit of 2"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("3 runs, more than the limit of 2"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -460,7 +487,13 @@ fn the_csv_header_does_not_depend_on_which_record_finished_first() {
     let mut child = ismh()
         .args(["sweep", "--quiet"])
         .arg(&file)
-        .args(["--set", "plant.J=-0.02,0.02,0.021,0.022", "--threads", "1", "--out"])
+        .args([
+            "--set",
+            "plant.J=-0.02,0.02,0.021,0.022",
+            "--threads",
+            "1",
+            "--out",
+        ])
         .arg(&out)
         .stdout(Stdio::null())
         .spawn()
@@ -522,7 +555,10 @@ fn two_sweeps_into_one_folder_never_lose_records() {
     if !second.status.success() {
         let e = stderr(&second);
         assert_eq!(second.status.code(), Some(2), "{e}");
-        assert!(e.contains("in use by another sweep") && e.contains("pid "), "{e}");
+        assert!(
+            e.contains("in use by another sweep") && e.contains("pid "),
+            "{e}"
+        );
         assert!(e.contains(&out.display().to_string()), "{e}");
     }
     assert_eq!(bytes(&reference), bytes(&out));

@@ -132,7 +132,10 @@ pub(crate) fn usage(msg: impl Into<String>) -> SweepError {
     SweepError::Usage(msg.into())
 }
 
-pub(crate) fn io_error(action: &'static str, path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> SweepError {
+pub(crate) fn io_error(
+    action: &'static str,
+    path: impl Into<PathBuf>,
+) -> impl FnOnce(std::io::Error) -> SweepError {
     let path = path.into();
     move |source| SweepError::Io {
         action,

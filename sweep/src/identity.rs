@@ -34,7 +34,11 @@ fn sorted(v: &Value) -> Value {
         Value::Object(m) => {
             let mut keys: Vec<&String> = m.keys().collect();
             keys.sort();
-            Value::Object(keys.into_iter().map(|k| (k.clone(), sorted(&m[k]))).collect())
+            Value::Object(
+                keys.into_iter()
+                    .map(|k| (k.clone(), sorted(&m[k])))
+                    .collect(),
+            )
         }
         Value::Array(a) => Value::Array(a.iter().map(sorted).collect()),
         other => other.clone(),
@@ -237,7 +241,10 @@ fn diff_keys(a: &Value, b: &Value, at: &str, out: &mut Vec<String>) {
                 diff_keys(va, vb, &key(&i.to_string()), out);
             }
         }
-        _ if a != b => out.push(format!("{} was {a}, now {b}", if at.is_empty() { "(top)" } else { at })),
+        _ if a != b => out.push(format!(
+            "{} was {a}, now {b}",
+            if at.is_empty() { "(top)" } else { at }
+        )),
         _ => {}
     }
     out.truncate(5);
@@ -265,13 +272,15 @@ impl SweepIdentity {
     pub fn read(dir: &Path) -> Result<Option<SweepIdentity>> {
         let path = dir.join(IDENTITY_FILE);
         match std::fs::read_to_string(&path) {
-            Ok(text) => serde_json::from_str(&text)
-                .map(Some)
-                .map_err(|e| SweepError::CorruptResults {
-                    path,
-                    line: e.line(),
-                    message: e.to_string(),
-                }),
+            Ok(text) => {
+                serde_json::from_str(&text)
+                    .map(Some)
+                    .map_err(|e| SweepError::CorruptResults {
+                        path,
+                        line: e.line(),
+                        message: e.to_string(),
+                    })
+            }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
             Err(e) => Err(io_error("cannot read", path)(e)),
         }

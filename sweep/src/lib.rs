@@ -8,6 +8,8 @@
 //!   Keys are dotted paths into the scenario file; list elements by index
 //!   (`disturbances.unmatched.0.amplitude`). Plan sizes are counted with checked
 //!   arithmetic and limited ([`DEFAULT_MAX_RUNS`], `--max-runs`).
+//! * Each record holds the run's inputs, its status and the figures of merit of
+//!   docs/method.md §9 (over the part simulated, for a run that stopped early).
 //! * Run `id` enumerates file × grid point × sample; its seed is a hash of the sweep seed
 //!   and the id, so every run is the same whatever the thread count or shard split.
 //! * A results folder records what it holds in `sweep.json` ([`SweepIdentity`]: the
@@ -22,7 +24,7 @@
 //!   rewritten sorted by id, so any thread count, any shard split merged with
 //!   [`merge`], or an interrupted and resumed sweep give the same bytes.
 //! * On a cluster ([`cluster`], [`slurm`]) a sweep's folder declares its split, array
-//!   tasks map to shards through it, and [`status`] reads progress from the folders.
+//!   tasks map to shards through it, and [`status()`] reads progress from the folders.
 
 pub mod cluster;
 mod error;

@@ -69,14 +69,17 @@ fn expand(inputs: &[PathBuf]) -> Result<(Vec<Input>, Option<ClusterDeclaration>,
     Ok((out, decl_found, hint))
 }
 
+/// The shards found, by index: folder and whole records.
+type Found = BTreeMap<u64, (PathBuf, Vec<Line>)>;
+
 /// The shard folders found: identity and whole records, checked to be of one sweep.
 fn read_shards(
     inputs: &[Input],
     decl: Option<&ClusterDeclaration>,
     missing: &mut Vec<String>,
-) -> Result<(Option<SweepIdentity>, BTreeMap<u64, (PathBuf, Vec<Line>)>)> {
+) -> Result<(Option<SweepIdentity>, Found)> {
     let mut reference: Option<SweepIdentity> = None;
-    let mut found: BTreeMap<u64, (PathBuf, Vec<Line>)> = BTreeMap::new();
+    let mut found = Found::new();
     for input in inputs {
         let dir = &input.folder;
         let identity = if dir.is_dir() {

@@ -356,7 +356,9 @@ impl SweepPlan {
     pub fn inputs(&self, id: u64) -> Result<RunInputs> {
         let runs = self.validate()?;
         if id >= runs {
-            return Err(usage(format!("run id {id} is not in the plan of {runs} runs")));
+            return Err(usage(format!(
+                "run id {id} is not in the plan of {runs} runs"
+            )));
         }
         let per_file = self.runs_per_file()?;
         let file = &self.files[(id / per_file) as usize].0;

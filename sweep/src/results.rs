@@ -295,10 +295,7 @@ fn open_append(path: &Path) -> Result<(File, u64)> {
         .append(true)
         .open(path)
         .map_err(io_error("cannot write", path))?;
-    let len = f
-        .metadata()
-        .map_err(io_error("cannot write", path))?
-        .len();
+    let len = f.metadata().map_err(io_error("cannot write", path))?.len();
     Ok((f, len))
 }
 
@@ -345,7 +342,11 @@ impl Appender {
     }
 
     fn note_keys(&mut self, r: &RunRecord) {
-        if self.first.as_ref().is_none_or(|f| r.inputs.id < f.inputs.id) {
+        if self
+            .first
+            .as_ref()
+            .is_none_or(|f| r.inputs.id < f.inputs.id)
+        {
             self.first = Some(r.clone());
         }
         let keys: Vec<String> = r.metrics.keys().cloned().collect();
@@ -401,5 +402,75 @@ impl Appender {
         let row = csv_line(&self.header, record);
         append_or_cut(&mut self.csv, &mut self.csv_len, row.as_bytes())
             .map_err(io_error("cannot append to", self.dir.join(CSV)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(id: u64, keys: &[&str]) -> RunRecord {
+        RunRecord {
+            inputs: RunInputs {
+                id,
+                seed: id,
+                file: "f.toml".into(),
+                values: vec![("plant.k".into(), Value::from(1.0))],
+            },
+            status: if keys.is_empty() { "invalid" } else { "ok" }.into(),
+            error: None,
+            controller: None,
+            metrics: keys
+                .iter()
+                .map(|k| (k.to_string(), Value::from(1.0)))
+                .collect(),
+        }
+    }
+
+    /// The live header after any arrival order is the header of the records in id order.
+    #[test]
+    fn the_live_header_is_the_header_of_the_records_in_id_order() {
+        let records = [
+            record(0, &[]),
+            record(1, &["b", "a"]),
+            record(2, &["a", "c"]),
+            record(3, &[]),
+            record(4, &["d"]),
+        ];
+        let want = csv_header(&records);
+        assert_eq!(want[6..10], ["b", "a", "c", "d"]);
+        // Every arrival order of the five records (120 permutations).
+        let mut order: Vec<usize> = (0..records.len()).collect();
+        let mut count = 0;
+        loop {
+            let dir = std::env::temp_dir()
+                .join(format!("ismh-sweep-header-{}-{count}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            let mut a = Appender::open(&dir, &[]).unwrap();
+            for &i in &order {
+                a.append(&record_line(&records[i]).unwrap(), &records[i])
+                    .unwrap();
+            }
+            assert_eq!(a.header, want, "order {order:?}");
+            let csv = std::fs::read_to_string(dir.join(CSV)).unwrap();
+            assert_eq!(csv.lines().next().unwrap(), want.join(","));
+            assert_eq!(csv.lines().count(), records.len() + 1);
+            let _ = std::fs::remove_dir_all(&dir);
+            count += 1;
+            // Next permutation (lexicographic).
+            let Some(i) = (0..order.len() - 1)
+                .rev()
+                .find(|&i| order[i] < order[i + 1])
+            else {
+                break;
+            };
+            let j = (i + 1..order.len())
+                .rev()
+                .find(|&j| order[j] > order[i])
+                .unwrap();
+            order.swap(i, j);
+            order[i + 1..].reverse();
+        }
+        assert_eq!(count, 120);
     }
 }

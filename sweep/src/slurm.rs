@@ -36,9 +36,7 @@ pub fn array_task(env: &dyn Fn(&str) -> Option<String>) -> Result<ArrayTask> {
         match env(name) {
             None => Ok(None),
             Some(v) => v.trim().parse().map(Some).map_err(|_| {
-                SweepError::Scheduler(format!(
-                    "--shard slurm: {name}={v} is not a task number"
-                ))
+                SweepError::Scheduler(format!("--shard slurm: {name}={v} is not a task number"))
             }),
         }
     };
@@ -74,10 +72,8 @@ impl ArrayTask {
             ));
         };
         let step = self.step.unwrap_or(1).max(1);
-        let regular = count > 0
-            && max >= min
-            && (max - min) % step == 0
-            && (max - min) / step == count - 1;
+        let regular =
+            count > 0 && max >= min && (max - min) % step == 0 && (max - min) / step == count - 1;
         if !regular {
             return Err(SweepError::Scheduler(format!(
                 "--shard slurm: the array (tasks {min} to {max}, step {step}, {count} tasks) is not a regular range, so it cannot declare the split; declare it with `ismh cluster submit`, or use --shard I/N"
@@ -116,8 +112,7 @@ pub fn slurm_shard(
 /// A word quoted for a POSIX shell.
 pub fn shell_quote(s: &str) -> String {
     if !s.is_empty()
-        && s
-            .chars()
+        && s.chars()
             .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c))
     {
         s.to_string()
@@ -364,7 +359,10 @@ pub fn submit(root: &Path, scripts: &SlurmScripts, array: &str) -> Result<Submit
         .append(true)
         .open(&log)
     {
-        let _ = writeln!(f, "array job {array_job} (tasks {array}); merge job {merge_job}");
+        let _ = writeln!(
+            f,
+            "array job {array_job} (tasks {array}); merge job {merge_job}"
+        );
     }
     Ok(Submitted {
         array_job,

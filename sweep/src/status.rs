@@ -237,7 +237,10 @@ pub fn status(dir: &Path) -> Result<SweepStatus> {
     let throughput = if running.is_empty() {
         let sessions: Vec<(f64, f64, u64)> = shards.iter().filter_map(|s| s.session).collect();
         let start = sessions.iter().map(|s| s.0).fold(f64::INFINITY, f64::min);
-        let end = sessions.iter().map(|s| s.1).fold(f64::NEG_INFINITY, f64::max);
+        let end = sessions
+            .iter()
+            .map(|s| s.1)
+            .fold(f64::NEG_INFINITY, f64::max);
         let ran: u64 = sessions.iter().map(|s| s.2).sum();
         (end > start && ran > 0).then(|| ran as f64 / (end - start))
     } else {
