@@ -134,8 +134,15 @@ job_state() { scontrol show job "$1" 2>/dev/null | sed -n 's/.*JobState=\([A-Z_]
 cd "$work"
 # The paper's simulation 1 (10 s at h = 1e-5): a few tenths of a second a run.
 cp "$here/scenarios/paper_sim1_ismh.toml" base.toml
-sweep_args=(base.toml --set 'plant.k=90:110:10' --sample 'plant.J=normal(0.02,0.001)' --samples 16 --seed 3)
-runs=48
+# As many runs as make a shard last about 5 s on this machine (so that a task can be
+# cancelled mid-way), measured on 4 runs: 3 grid values × S samples, S from 16 to 400.
+t0=$EPOCHREALTIME
+"$ismh" --quiet sweep base.toml --samples 4 --threads 1 --out calibrate
+per_run=$(awk -v a="$t0" -v b="$EPOCHREALTIME" 'BEGIN { print (b - a) / 4 }')
+samples=$(awk -v t="$per_run" 'BEGIN { s = int(4 * 5 / t / 3) + 1; if (s < 16) s = 16; if (s > 400) s = 400; print s }')
+runs=$((3 * samples))
+say "$per_run s a run: $runs runs, $((runs / 4)) a shard"
+sweep_args=(base.toml --set 'plant.k=90:110:10' --sample 'plant.J=normal(0.02,0.001)' --samples "$samples" --seed 3)
 
 say "reference: the sweep on one machine"
 "$ismh" --quiet sweep "${sweep_args[@]}" --threads 1 --out local

@@ -68,7 +68,7 @@ pub enum SweepError {
         limit: u64,
     },
     /// Shards are missing or incomplete in a merge.
-    #[error("cannot merge: {} missing: {} ({missing_runs} runs); {hint}", if missing.len() == 1 { "a shard is" } else { "shards are" }, missing.join(", "))]
+    #[error("cannot merge: {} missing: {} ({missing_runs} runs in all); {hint}", if missing.len() == 1 { "a shard is" } else { "shards are" }, missing.join(", "))]
     IncompleteMerge {
         /// The missing or incomplete shards, each with what it lacks.
         missing: Vec<String>,
