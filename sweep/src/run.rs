@@ -197,12 +197,17 @@ pub fn run_sweep(plan: &SweepPlan, options: &SweepOptions) -> Result<SweepOutcom
             let appended = record_line(&record).and_then(|line| {
                 let mut a = appender.lock().unwrap_or_else(|p| p.into_inner());
                 if stop.load(Ordering::Relaxed) {
-                    return Ok(());
+                    return Ok(false);
                 }
+                // Stop the others while still holding the files: nothing is appended
+                // after a failed append (which was cut back).
                 a.append(&line, &record)
+                    .inspect_err(|_| stop.store(true, Ordering::Relaxed))
+                    .map(|()| true)
             });
             match appended {
-                Ok(()) => {
+                Ok(false) => {}
+                Ok(true) => {
                     if let Ok(mut p) = progress.lock() {
                         p.ran_one();
                     }
