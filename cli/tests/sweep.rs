@@ -211,6 +211,50 @@ fn failed_and_invalid_runs_are_recorded_and_the_sweep_goes_on() {
     );
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(summary.contains("did not finish"));
+    // The diverged run's metrics (~1e115) survive shards and merge to the same bytes:
+    // results are copied as text, never re-formatted from a number read back.
+    let mut shards = Vec::new();
+    for i in 0..2 {
+        let dir_i = dir.join(format!("shard{i}"));
+        let o = ismh()
+            .args(["sweep", "--quiet"])
+            .arg(&file)
+            .args([
+                "--set",
+                "plant.J=-0.02,0.02",
+                "--set",
+                "integrator.step=1e-4,0.02",
+                "--shard",
+                &format!("{i}/2"),
+                "--out",
+            ])
+            .arg(&dir_i)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        shards.push(dir_i);
+    }
+    let merged = dir.join("merged");
+    assert!(merge(&shards, &merged, &[]).status.success());
+    assert_eq!(bytes(&out), bytes(&merged));
+    // Every number in results.csv is written as results.jsonl writes it.
+    let (jsonl, csv) = bytes(&out);
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for (row, line) in csv.lines().skip(1).zip(jsonl.lines()) {
+        let fields: Vec<&str> = row.split(',').collect();
+        for (name, f) in header.iter().zip(&fields).skip(5) {
+            if f.parse::<f64>().is_ok() {
+                let quoted = format!("\"{name}\",{f}]");
+                let keyed = format!("\"{name}\":{f}");
+                assert!(
+                    line.contains(&quoted)
+                        || line.contains(&format!("{keyed},"))
+                        || line.contains(&format!("{keyed}}}")),
+                    "{name} = {f} is not the number of the record: {line}"
+                );
+            }
+        }
+    }
 }
 
 #[test]

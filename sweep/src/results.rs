@@ -5,11 +5,13 @@
 //! the file is cut back to its length before the write, so a torn record can only be the
 //! last line of a process that died mid-write, and readers drop it.
 
+use std::collections::HashMap;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+use serde_json::value::RawValue;
 use serde_json::{Map, Value};
 
 use crate::error::{io_error, usage, Result, SweepError};
@@ -174,11 +176,53 @@ fn csv_field(s: &str) -> String {
     }
 }
 
-fn csv_line(header: &[String], record: &RunRecord) -> String {
-    let value_text = |v: &Value| match v {
-        Value::String(s) => s.clone(),
-        Value::Null => String::new(),
-        other => other.to_string(),
+/// The literal text of each input value and metric in a record's line: the CSV shows
+/// numbers exactly as results.jsonl holds them (a number read back from decimal is not
+/// always the same double, so formatting it again could give other digits).
+#[derive(Deserialize)]
+struct Literals<'a> {
+    #[serde(borrow)]
+    values: Vec<(String, &'a RawValue)>,
+    #[serde(borrow)]
+    metrics: HashMap<String, &'a RawValue>,
+}
+
+fn literal_text(raw: &RawValue) -> String {
+    let text = raw.get();
+    if text.starts_with('"') {
+        serde_json::from_str::<String>(text).unwrap_or_default()
+    } else if text == "null" {
+        String::new()
+    } else {
+        text.to_string()
+    }
+}
+
+/// One CSV row of a record whose line is `text`.
+fn csv_line(header: &[String], record: &RunRecord, text: &str) -> String {
+    let literals: Option<Literals<'_>> = serde_json::from_str(text).ok();
+    let value_text = |key: &str| -> Option<String> {
+        if let Some(l) = &literals {
+            let raw = l
+                .values
+                .iter()
+                .find(|(k, _)| k == key)
+                .map(|(_, v)| *v)
+                .or_else(|| l.metrics.get(key).copied());
+            return raw.map(literal_text);
+        }
+        let value = record
+            .inputs
+            .values
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v)
+            .or_else(|| record.metrics.get(key))?;
+        Some(match value {
+            Value::String(s) => s.clone(),
+            Value::Null => String::new(),
+            other => other.to_string(),
+        })
     };
     let fields: Vec<String> = header
         .iter()
@@ -189,27 +233,20 @@ fn csv_line(header: &[String], record: &RunRecord) -> String {
             "status" => record.status.clone(),
             "controller" => record.controller.clone().unwrap_or_default(),
             "error" => record.error.clone().unwrap_or_default(),
-            key => record
-                .inputs
-                .values
-                .iter()
-                .find(|(k, _)| k == key)
-                .map(|(_, v)| value_text(v))
-                .or_else(|| record.metrics.get(key).map(value_text))
-                .unwrap_or_default(),
+            key => value_text(key).unwrap_or_default(),
         })
         .map(|f| csv_field(&f))
         .collect();
     fields.join(",") + "\n"
 }
 
-/// The CSV text of records (in the order given).
-fn csv_text(records: &[&RunRecord], header: &[String]) -> String {
+/// The CSV text of lines (in the order given).
+fn csv_text(lines: &[&Line], header: &[String]) -> String {
     let mut csv = String::new();
     if !header.is_empty() {
         csv.push_str(&(header.join(",") + "\n"));
-        for r in records {
-            csv.push_str(&csv_line(header, r));
+        for l in lines {
+            csv.push_str(&csv_line(header, &l.record, &l.text));
         }
     }
     csv
@@ -269,9 +306,9 @@ pub fn write_canonical(dir: &Path, mut lines: Vec<Line>) -> Result<Vec<Line>> {
     }
     write_atomically(&dir.join(JSONL), jsonl.as_bytes())?;
     drop(jsonl);
-    let records: Vec<&RunRecord> = lines.iter().map(|l| &l.record).collect();
-    let header = csv_header(records.iter().copied());
-    write_atomically(&dir.join(CSV), csv_text(&records, &header).as_bytes())?;
+    let header = csv_header(lines.iter().map(|l| &l.record));
+    let all: Vec<&Line> = lines.iter().collect();
+    write_atomically(&dir.join(CSV), csv_text(&all, &header).as_bytes())?;
     Ok(lines)
 }
 
@@ -377,9 +414,9 @@ impl Appender {
     fn rewrite_csv(&mut self) -> Result<()> {
         let mut lines = scan(&self.dir.join(JSONL))?.lines;
         lines.sort_by_key(|l| l.record.inputs.id);
-        let records: Vec<&RunRecord> = lines.iter().map(|l| &l.record).collect();
+        let all: Vec<&Line> = lines.iter().collect();
         let path = self.dir.join(CSV);
-        write_atomically(&path, csv_text(&records, &self.header).as_bytes())?;
+        write_atomically(&path, csv_text(&all, &self.header).as_bytes())?;
         (self.csv, self.csv_len) = open_append(&path)?;
         Ok(())
     }
@@ -399,7 +436,7 @@ impl Appender {
             self.header = header;
             return self.rewrite_csv();
         }
-        let row = csv_line(&self.header, record);
+        let row = csv_line(&self.header, record, line);
         append_or_cut(&mut self.csv, &mut self.csv_len, row.as_bytes())
             .map_err(io_error("cannot append to", self.dir.join(CSV)))
     }
