@@ -98,6 +98,20 @@ pub enum IoAction {
     Write,
     /// Appending to a result file.
     Append,
+    /// Reading a file or folder of a sweep.
+    Read,
+    /// Cutting a torn record off a results file.
+    Repair,
+    /// Creating the lock of an output folder.
+    CreateLock,
+    /// Taking the lock of an output folder.
+    Lock,
+    /// Resolving a path.
+    Resolve,
+    /// Finding the program to run.
+    FindProgram,
+    /// Running a scheduler command.
+    Submit,
 }
 
 impl IoAction {
@@ -122,6 +136,13 @@ impl std::fmt::Display for IoAction {
             IoAction::ReadResults => "cannot read results",
             IoAction::Write => "cannot write",
             IoAction::Append => "cannot append to",
+            IoAction::Read => "cannot read",
+            IoAction::Repair => "cannot repair",
+            IoAction::CreateLock => "cannot create the lock",
+            IoAction::Lock => "cannot lock",
+            IoAction::Resolve => "cannot resolve",
+            IoAction::FindProgram => "cannot find",
+            IoAction::Submit => "a scheduler command failed:",
         })
     }
 }
