@@ -54,6 +54,19 @@ pub enum Error {
         /// The limit.
         limit: u64,
     },
+    /// The adaptive integrator's stiffness test (Hairer's `dopri5.f`: h·λ > 3.25 on 15
+    /// accepted steps without 6 in a row below it) says the problem has become stiff.
+    #[error(
+        "the problem seems to have become stiff at t = {t}: h·λ ≈ {h_lambda:.3} exceeds the \
+         explicit method's stability bound 3.25 step after step; use an implicit or \
+         fixed-step method, a boundary-layer switching law, or a sampled controller"
+    )]
+    Stiff {
+        /// Simulation time of the first step of the stiff stretch.
+        t: f64,
+        /// The estimate h·‖∂f/∂y‖ of the last step.
+        h_lambda: f64,
+    },
     /// A state, control or derivative became NaN or infinite.
     #[error(
         "non-finite {what} at t = {t}{detail}: the closed loop diverged or a parameter is \

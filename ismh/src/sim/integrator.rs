@@ -5,9 +5,16 @@
 //! changes during a run lives in its [`Integrator::Workspace`], created when the run
 //! starts and never inside a step. Steps never pass the requested end time, so the
 //! simulator can stop exactly at output times or controller samples.
+//!
+//! Event location (docs/method.md §16.5, dense output): integrators that support it
+//! watch scalar [`EventFunctions`] g(t, y) over each accepted step on their continuous
+//! extension and report the earliest sign change as an [`Event`]
+//! ([`Integrator::locate_event`]); the caller decides what happens there (stop, change
+//! the state or the vector field and [`Integrator::restart`], or go on). Known
+//! discontinuity times are handled by stepping to them as `t_end` and restarting.
 
-use crate::error::{Error, Result};
-use crate::scalar::Scalar;
+use crate::error::{require_finite, Error, Result};
+use crate::scalar::{to_f64, Scalar};
 use crate::sim::state::OdeState;
 
 /// Counts kept during a run, as every ODE library reports them.
@@ -36,6 +43,85 @@ impl<T, S, F: FnMut(T, &S) -> S> RightHandSide<T, S> for F {
     fn eval(&mut self, t: T, y: &S) -> S {
         self(t, y)
     }
+}
+
+/// Which sign changes of an event function count as events.
+///
+/// `Rising` is a change from g < 0 to g ≥ 0, `Falling` from g > 0 to g ≤ 0; a function
+/// that is exactly zero where a scan starts takes its sign from the first non-zero value
+/// after it (so an event at which the integration restarts is not found again).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    /// From negative to non-negative.
+    Rising,
+    /// From positive to non-positive.
+    Falling,
+    /// Either way.
+    #[default]
+    Either,
+}
+
+impl Direction {
+    /// Whether a crossing that is rising (`true`) or falling (`false`) counts.
+    #[inline]
+    pub fn admits(self, rising: bool) -> bool {
+        match self {
+            Direction::Rising => rising,
+            Direction::Falling => !rising,
+            Direction::Either => true,
+        }
+    }
+}
+
+/// Scalar event functions gᵢ(t, y), i = 0 … count − 1, watched by
+/// [`Integrator::locate_event`] (docs/method.md §16.5).
+///
+/// All functions are evaluated together (they often share work, as the components of a
+/// switching function do). An event is a sign change of one of them, in its
+/// [`EventFunctions::direction`], on the integrator's continuous extension of a step.
+pub trait EventFunctions<T, S> {
+    /// Number of functions (fixed for a workspace made by [`Integrator::event_workspace`]).
+    fn count(&self) -> usize;
+
+    /// Which sign changes of function `index` are events; [`Direction::Either`] unless
+    /// overridden.
+    fn direction(&self, _index: usize) -> Direction {
+        Direction::Either
+    }
+
+    /// Number of equal sub-intervals each step is sampled in (at least 1; 4 unless
+    /// overridden). A pair of crossings inside one step is found when the samples show
+    /// it: a sign change between two samples, or a sampled minimum of |g| that a
+    /// one-dimensional minimisation pushes through zero.
+    fn samples(&self) -> usize {
+        4
+    }
+
+    /// Writes gᵢ(t, y) into `values[i]` for every function (`values.len() == count()`).
+    fn eval(&mut self, t: T, y: &S, values: &mut [T]);
+}
+
+/// An event located by [`Integrator::locate_event`]: function `index` changed sign
+/// between `t_before` and `t`.
+///
+/// `t` is the first point found on the new side (g has its new sign there, or is 0) and
+/// `t_before` the last on the old side; the bracket is a few units in the last place wide
+/// (each integrator states its tolerance). `y` is the continuous extension at `t`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Event<T, S> {
+    /// Which event function changed sign.
+    pub index: usize,
+    /// The event time: the right end of the bracket.
+    pub t: T,
+    /// The left end of the bracket.
+    pub t_before: T,
+    /// The state at `t` (dense output).
+    pub y: S,
+    /// `true` for a rising crossing (− to +), `false` for a falling one.
+    pub rising: bool,
 }
 
 /// A one-step ODE integrator for `ẏ = rhs(t, y)`.
@@ -67,7 +153,9 @@ pub trait Integrator<T: Scalar> {
     /// right-hand-side evaluations. It must be exactly `rhs(t, y)`.
     ///
     /// # Errors
-    /// Step-size underflow, the step limit, or a non-finite state.
+    /// Step-size underflow, the step limit, a non-finite state or right-hand side (naming
+    /// the time), stiffness where the integrator is asked to stop on it, and
+    /// [`Error::Config`] when `t_end` is not a finite time after `t`.
     #[allow(clippy::too_many_arguments)]
     fn step_from<S, F>(
         &self,
@@ -114,15 +202,74 @@ pub trait Integrator<T: Scalar> {
     fn interpolate<S: OdeState<T>>(&self, _workspace: &Self::Workspace<S>, _t: T) -> Option<S> {
         None
     }
+
+    /// A workspace that can also locate the given event functions: the scratch of
+    /// [`Integrator::locate_event`] is sized here, so that stepping with events allocates
+    /// nothing.
+    ///
+    /// # Errors
+    /// As [`Integrator::workspace`]; [`Error::Config`] for integrators without event
+    /// location (the default).
+    fn event_workspace<S, G>(&self, _events: &G) -> Result<Self::Workspace<S>>
+    where
+        S: OdeState<T>,
+        G: EventFunctions<T, S>,
+    {
+        Err(no_event_location(self.name()))
+    }
+
+    /// Locates the earliest event in the last accepted step, after any event already
+    /// reported in that step; `None` when there is none (the scan then covers the whole
+    /// step, and its end values are kept for the next step).
+    ///
+    /// Call it after each [`Integrator::step_from`]. At an event the caller chooses:
+    /// go on (call it again for later events in the same step, then step on as usual), or
+    /// stop there: set `(t, y)` to `(event.t, event.y)`, change the state or the vector
+    /// field as needed and call [`Integrator::restart`] before the next step. Call
+    /// `restart` too after changing the event functions. `rhs` is the right-hand side of
+    /// the step (used by methods whose continuous extension needs f at the step end).
+    ///
+    /// # Errors
+    /// A non-finite event function value (naming the function and the time);
+    /// [`Error::Config`] for a workspace not made by [`Integrator::event_workspace`] or
+    /// an integrator without event location (the default).
+    fn locate_event<S, F, G>(
+        &self,
+        _workspace: &mut Self::Workspace<S>,
+        _rhs: &mut F,
+        _events: &mut G,
+        _stats: &mut StepStats,
+    ) -> Result<Option<Event<T, S>>>
+    where
+        S: OdeState<T>,
+        F: RightHandSide<T, S>,
+        G: EventFunctions<T, S>,
+    {
+        Err(no_event_location(self.name()))
+    }
+}
+
+/// The error of the default event methods.
+fn no_event_location(name: &str) -> Error {
+    Error::Config(format!(
+        "integrator `{name}` cannot locate events: use one of the integrators of \
+         ismh-integrators (euler, rk4, dp5, dopri5)"
+    ))
 }
 
 /// Integrates `ẏ = rhs(t, y)` from `(t0, y0)` to `t1` and returns `y(t1)`.
+///
+/// `t1 < t0` integrates backwards, as the forward integration of the time-reversed
+/// problem dy/ds = −rhs(−s, y) from s = −t0 to −t1: for Runge–Kutta methods this takes
+/// the same steps, in the same floating-point arithmetic, as stepping with h < 0 (Hairer's
+/// `dopri5.f` with `XEND < X`). `t1 = t0` returns `y0`.
 ///
 /// A convenience for tests and small problems; simulations use the
 /// [`Simulator`](crate::sim::simulator::Simulator).
 ///
 /// # Errors
-/// Whatever the integrator reports, and [`Error::Config`] when `t1 < t0`.
+/// Whatever the integrator reports, and [`Error::InvalidParameter`] naming `t0` or `t1`
+/// when it is not finite.
 pub fn integrate<T, I, S, F>(
     integrator: &I,
     mut rhs: F,
@@ -137,11 +284,30 @@ where
     S: OdeState<T>,
     F: FnMut(T, &S) -> S,
 {
+    require_finite("t0", to_f64(t0))?;
+    require_finite("t1", to_f64(t1))?;
     if t1 < t0 {
-        return Err(Error::Config(format!(
-            "integration interval is reversed: t1 = {t1} < t0 = {t0}"
-        )));
+        let reversed = |s: T, y: &S| S::zero().add_scaled(-T::one(), &rhs(-s, y));
+        return integrate_forward(integrator, reversed, -t0, y0, -t1, stats);
     }
+    integrate_forward(integrator, rhs, t0, y0, t1, stats)
+}
+
+/// [`integrate`] with `t0 ≤ t1`.
+fn integrate_forward<T, I, S, F>(
+    integrator: &I,
+    mut rhs: F,
+    t0: T,
+    y0: S,
+    t1: T,
+    stats: &mut StepStats,
+) -> Result<S>
+where
+    T: Scalar,
+    I: Integrator<T>,
+    S: OdeState<T>,
+    F: FnMut(T, &S) -> S,
+{
     let mut workspace = integrator.workspace::<S>()?;
     let (mut t, mut y) = (t0, y0);
     while t < t1 {
