@@ -10,8 +10,8 @@
 //! Sections:
 //! * `integrators` — our `Dopri5` against `ode_solvers::Dopri5` configured identically
 //!   (rtol, atol, automatic h0, hmax = the interval, safety 0.9, β = 0.04, fac_min 0.2,
-//!   fac_max 10, uround = f64::EPSILON, no step limit, stiffness detection off — ours has
-//!   none) on ODEs with closed-form solutions and on the FJR closed loop of simulation 1
+//!   fac_max 10, uround = f64::EPSILON, no step limit, stiffness detection off in both)
+//!   on ODEs with closed-form solutions and on the FJR closed loop of simulation 1
 //!   with the smooth law u1 = −Γ tanh((DB)ᵀs/0.1) (the ISM integral as a fifth state
 //!   component, the same right-hand-side code for both): accepted and rejected steps,
 //!   reported evaluations, actual right-hand-side calls, the difference of the final
@@ -43,7 +43,7 @@ use ismh::{
     Integrator, Simulator, Sine, SineReference, Square, StepStats, SwitchingFunction, VectorSignal,
 };
 use ismh_controllers::{IsmhFjr, IsmhFjrParams};
-use ismh_integrators::{Dopri5, Rk4};
+use ismh_integrators::{Dopri5, Rk4, Stiffness};
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
 use ismh_suite::paper::study::{
     paper_matched, paper_unmatched, simulate_fjr, IntegratorChoice, PaperSimulation, RunSettings,
@@ -183,19 +183,14 @@ const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 10.0;
 
 fn our_dopri5(tol: f64, span: f64) -> Result<Dopri5, Error> {
-    let d = Dopri5 {
-        max_step: Some(span),
-        initial_step: None,
-        max_steps: u64::MAX / 4,
-        safety: SAFETY,
-        fac_min: FAC_MIN,
-        fac_max: FAC_MAX,
-        beta: BETA,
-        uround: f64::EPSILON,
-        ..Dopri5::new(tol, tol)?
-    };
-    d.validate()?;
-    Ok(d)
+    Ok(Dopri5::new(tol, tol)?
+        .with_max_step(span)?
+        .with_max_steps(u64::MAX / 4)?
+        .with_safety(SAFETY)?
+        .with_step_ratios(FAC_MIN, FAC_MAX)?
+        .with_beta(BETA)?
+        .with_uround(f64::EPSILON)?
+        .with_stiffness(Stiffness::Off, 1000)?)
 }
 
 /// (t, y, right-hand-side calls so far) after an accepted step of `ode_solvers`.

@@ -3,7 +3,8 @@
 //! A port of the step logic of Hairer's `DOPCOR` (the core of `dopri5.f`) to the
 //! one-step-at-a-time [`Integrator`] interface: the same tableau, error norm, PI step-size
 //! controller (Lund stabilisation), starting-step heuristic `HINIT`, step-size underflow
-//! test and continuous extension `CONTD5`. Stiffness detection is not implemented.
+//! test, stiffness detection and continuous extension `CONTD5`, with event location on
+//! the continuous extension (see [`crate::events`]).
 //!
 //! ## Reference
 //! E. Hairer, S. P. Nørsett and G. Wanner, *Solving Ordinary Differential Equations I:
@@ -12,11 +13,13 @@
 //! Fortran code `dopri5.f` (subroutines `DOPCOR`, `HINIT`, `CONTD5`); for the stabilised
 //! (PI) step-size control, K. Gustafsson, ACM TOMS 17 (1991) 533–554.
 
-use ismh::error::require_positive;
+use ismh::error::{require_non_negative, require_positive};
+use ismh::sim::integrator::{Event, EventFunctions};
 use ismh::{lit, to_f64, Error, Integrator, OdeState, Result, RightHandSide, Scalar, StepStats};
 use serde::{Deserialize, Serialize};
 
-use crate::tableau::{self, combine, D, E, STAGES};
+use crate::events::{self, not_an_event_workspace, EventScratch};
+use crate::tableau::{self, combine, Contd5, C, E, STAGES};
 
 /// A relative or absolute tolerance: one value for every component, or one per component.
 ///
@@ -46,12 +49,25 @@ impl Tolerance {
     /// # Errors
     /// [`Error::InvalidParameter`] naming `name` (with the index of a bad entry).
     pub fn validate(&self, name: &str) -> Result<()> {
+        self.check_each(name, require_positive)
+    }
+
+    /// Checks that every value is finite and ≥ 0 (an absolute tolerance may be 0: a pure
+    /// relative tolerance); `name` is used in the error.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming `name` (with the index of a bad entry).
+    pub fn validate_non_negative(&self, name: &str) -> Result<()> {
+        self.check_each(name, require_non_negative)
+    }
+
+    fn check_each(&self, name: &str, check: fn(&str, f64) -> Result<()>) -> Result<()> {
         match self {
-            Tolerance::Scalar(v) => require_positive(name, *v),
+            Tolerance::Scalar(v) => check(name, *v),
             Tolerance::PerComponent(values) => values
                 .iter()
                 .enumerate()
-                .try_for_each(|(i, v)| require_positive(&format!("{name}[{i}]"), *v)),
+                .try_for_each(|(i, v)| check(&format!("{name}[{i}]"), *v)),
         }
     }
 
@@ -91,8 +107,23 @@ impl<const N: usize> From<[f64; N]> for Tolerance {
     }
 }
 
+/// What [`Dopri5`] does when its stiffness test fires (Hairer's `dopri5.f`: `IPRINT > 0`
+/// prints a warning and goes on, otherwise the integration stops with `IDID = -4`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stiffness {
+    /// No test.
+    Off,
+    /// Record the time and h·λ in the workspace ([`Dopri5Workspace::stiffness`]) and go
+    /// on: the step sequence is that of a run without the test.
+    #[default]
+    Warn,
+    /// Stop with [`Error::Stiff`], leaving the state at the start of the step.
+    Stop,
+}
+
 /// The Dormand–Prince 5(4) pair with adaptive step size, order 5, as in Hairer's
-/// `dopri5.f`.
+/// `dopri5.f` (docs/method.md §16.4).
 ///
 /// Each attempted step costs six right-hand-side evaluations (the seventh stage is the
 /// first of the next step, FSAL); the first step of a workspace costs one more for
@@ -105,44 +136,56 @@ impl<const N: usize> From<[f64; N]> for Tolerance {
 /// accepted when `err ≤ 1`, and the fifth-order solution is propagated. The new step size
 /// comes from Hairer's PI controller: `fac = err^(0.2 − 0.75β) / facold^β / safety`,
 /// clamped so that `fac_min ≤ h_new/h ≤ fac_max`; a step right after a rejection may not
-/// grow, and `h ≤ max_step`.
+/// grow, and `h ≤ max_step`. `atol = 0` is a pure relative tolerance, valid while no
+/// component of the state is exactly 0 (a step on which one is reports it).
+///
+/// As in `dopri5.f`: at most [`Dopri5::max_steps`] attempted steps per call — here per
+/// integration towards one `t_end` (the count starts again when a different `t_end` is
+/// requested or a step lands on it); a step size with `0.1·|h| ≤ |t|·uround` is an
+/// underflow, `uround` being the scalar's machine epsilon unless set; the stiffness test
+/// (`NSTIFF`): every [`Dopri5::stiffness_interval`] accepted steps, and at every step
+/// once it fired, `h·λ ≈ |h|·‖k₇ − k₆‖/‖y₁ − y_stage6‖` (both stages are evaluated at
+/// `t + h`) is compared with 3.25, the boundary of the stability region; 15 such steps
+/// without 6 in a row below it are reported as set by [`Dopri5::stiffness`]. Backward
+/// integration is [`ismh::integrate`] with `t1 < t0`.
 ///
 /// Differences from `dopri5.f`, all forced by stepping towards many successive `t_end`:
 /// the step size, FSAL derivative and controller state persist in the workspace between
 /// calls; after a step that was shortened to land on `t_end`, the next one starts from
 /// the step the controller had proposed before the shortening (or Hairer's `h_new` if that
 /// is larger, or if the shortened step's error asks for a smaller step), so closely
-/// spaced output times do not throttle the step size; a trial step with a non-finite result is rejected with
-/// the largest decrease instead of being compared with the tolerance; and the
+/// spaced output times do not throttle the step size; a trial step with a non-finite
+/// result is rejected with the largest decrease instead of being compared with the
+/// tolerance, and when the step size underflows after such rejections the error is a
+/// non-finite right-hand side at the time where it was evaluated; and the
 /// right-hand-side count only includes evaluations that happen (`dopri5.f` adds 2 even
 /// when it skips `HINIT`).
 ///
+/// Every parameter is checked when it is set and again by [`Integrator::workspace`] (a
+/// configuration read from a file); the fields are private.
+///
 /// ## Reference
 /// Hairer, Nørsett & Wanner, *Solving Ordinary Differential Equations I*, 2nd ed., 1993,
-/// §II.4–II.5, and `dopri5.f` (`DOPCOR`, `HINIT`, `CONTD5`).
+/// §II.4–II.5 and §IV.2 (stiffness detection), and `dopri5.f` (`DOPCOR`, `HINIT`,
+/// `CONTD5`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Dopri5 {
-    /// Relative tolerance (`RTOL`), finite and > 0.
-    pub rtol: Tolerance,
-    /// Absolute tolerance (`ATOL`), finite and > 0.
-    pub atol: Tolerance,
-    /// Largest step size (`WORK(6)`, `HMAX`); `None` = unlimited.
-    pub max_step: Option<f64>,
-    /// First step size (`H` on entry); `None` = Hairer's `HINIT` heuristic.
-    pub initial_step: Option<f64>,
-    /// Largest number of attempted steps per workspace (`NMAX`), ≥ 1.
-    pub max_steps: u64,
-    /// Safety factor of the controller (`WORK(2)`, `SAFE`), in (1e-4, 1).
-    pub safety: f64,
-    /// Smallest ratio `h_new/h` (`WORK(3)`, `FAC1`), in (0, 1].
-    pub fac_min: f64,
-    /// Largest ratio `h_new/h` (`WORK(4)`, `FAC2`), finite and ≥ 1.
-    pub fac_max: f64,
-    /// Lund stabilisation exponent `β` of the PI controller (`WORK(5)`), in [0, 0.2].
-    pub beta: f64,
-    /// Unit roundoff used by the step-size underflow test (`WORK(1)`), in (1e-35, 1).
-    pub uround: f64,
+    rtol: Tolerance,
+    atol: Tolerance,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    max_step: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    initial_step: Option<f64>,
+    max_steps: u64,
+    safety: f64,
+    fac_min: f64,
+    fac_max: f64,
+    beta: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    uround: Option<f64>,
+    stiffness: Stiffness,
+    stiffness_interval: u64,
 }
 
 impl Default for Dopri5 {
@@ -158,7 +201,9 @@ impl Default for Dopri5 {
             fac_min: 0.2,
             fac_max: 10.0,
             beta: 0.04,
-            uround: 2.3e-16,
+            uround: None,
+            stiffness: Stiffness::Warn,
+            stiffness_interval: 1000,
         }
     }
 }
@@ -167,47 +212,159 @@ impl Dopri5 {
     /// The integrator with the given tolerances and Hairer's defaults otherwise.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] unless every tolerance is finite and > 0.
+    /// [`Error::InvalidParameter`] unless every `rtol` is finite and > 0 and every `atol`
+    /// finite and ≥ 0.
     pub fn new(rtol: impl Into<Tolerance>, atol: impl Into<Tolerance>) -> Result<Self> {
-        let integrator = Dopri5 {
+        Dopri5 {
             rtol: rtol.into(),
             atol: atol.into(),
             ..Dopri5::default()
-        };
-        integrator.validate()?;
-        Ok(integrator)
+        }
+        .checked()
     }
 
-    /// Limits the step size to `max_step`.
+    /// `self` if every parameter is valid.
+    fn checked(self) -> Result<Self> {
+        self.validate()?;
+        Ok(self)
+    }
+
+    /// Limits the step size to `max_step` (`WORK(6)`, `HMAX`).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] unless `max_step` is finite and > 0.
     pub fn with_max_step(mut self, max_step: f64) -> Result<Self> {
-        require_positive("integrator.max_step", max_step)?;
         self.max_step = Some(max_step);
-        Ok(self)
+        self.checked()
     }
 
-    /// Starts with step size `initial_step` instead of the `HINIT` heuristic.
+    /// Starts with step size `initial_step` (`H` on entry) instead of `HINIT`.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] unless `initial_step` is finite and > 0.
     pub fn with_initial_step(mut self, initial_step: f64) -> Result<Self> {
-        require_positive("integrator.initial_step", initial_step)?;
         self.initial_step = Some(initial_step);
-        Ok(self)
+        self.checked()
     }
 
-    /// Allows at most `max_steps` attempted steps per workspace.
+    /// Allows at most `max_steps` attempted steps per integration towards one `t_end`
+    /// (`NMAX`).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] when `max_steps` is 0.
     pub fn with_max_steps(mut self, max_steps: u64) -> Result<Self> {
-        if max_steps == 0 {
-            return Err(Error::invalid("integrator.max_steps", 0.0, "at least 1"));
-        }
         self.max_steps = max_steps;
-        Ok(self)
+        self.checked()
+    }
+
+    /// The controller's safety factor (`WORK(2)`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `safety` is in (1e-4, 1).
+    pub fn with_safety(mut self, safety: f64) -> Result<Self> {
+        self.safety = safety;
+        self.checked()
+    }
+
+    /// The bounds `fac_min ≤ h_new/h ≤ fac_max` (`WORK(3)`, `WORK(4)`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `fac_min` is in (0, 1] and `fac_max` finite and
+    /// ≥ 1.
+    pub fn with_step_ratios(mut self, fac_min: f64, fac_max: f64) -> Result<Self> {
+        self.fac_min = fac_min;
+        self.fac_max = fac_max;
+        self.checked()
+    }
+
+    /// The Lund stabilisation exponent β (`WORK(5)`); 0 is the classical controller.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `beta` is in [0, 0.2].
+    pub fn with_beta(mut self, beta: f64) -> Result<Self> {
+        self.beta = beta;
+        self.checked()
+    }
+
+    /// The unit roundoff of the underflow test (`WORK(1)`) instead of the scalar's
+    /// machine epsilon.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `uround` is in (1e-35, 1).
+    pub fn with_uround(mut self, uround: f64) -> Result<Self> {
+        self.uround = Some(uround);
+        self.checked()
+    }
+
+    /// What the stiffness test does, and every how many accepted steps it runs
+    /// (`NSTIFF`, Hairer's default 1000).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] when `interval` is 0.
+    pub fn with_stiffness(mut self, stiffness: Stiffness, interval: u64) -> Result<Self> {
+        self.stiffness = stiffness;
+        self.stiffness_interval = interval;
+        self.checked()
+    }
+
+    /// Relative tolerance (`RTOL`).
+    pub fn rtol(&self) -> &Tolerance {
+        &self.rtol
+    }
+
+    /// Absolute tolerance (`ATOL`).
+    pub fn atol(&self) -> &Tolerance {
+        &self.atol
+    }
+
+    /// Largest step size; `None` = unlimited.
+    pub fn max_step(&self) -> Option<f64> {
+        self.max_step
+    }
+
+    /// First step size; `None` = Hairer's `HINIT` heuristic.
+    pub fn initial_step(&self) -> Option<f64> {
+        self.initial_step
+    }
+
+    /// Largest number of attempted steps per integration towards one `t_end`.
+    pub fn max_steps(&self) -> u64 {
+        self.max_steps
+    }
+
+    /// Safety factor of the controller.
+    pub fn safety(&self) -> f64 {
+        self.safety
+    }
+
+    /// Smallest ratio `h_new/h`.
+    pub fn fac_min(&self) -> f64 {
+        self.fac_min
+    }
+
+    /// Largest ratio `h_new/h`.
+    pub fn fac_max(&self) -> f64 {
+        self.fac_max
+    }
+
+    /// Lund stabilisation exponent β.
+    pub fn beta(&self) -> f64 {
+        self.beta
+    }
+
+    /// Unit roundoff of the underflow test; `None` = the scalar's machine epsilon.
+    pub fn uround(&self) -> Option<f64> {
+        self.uround
+    }
+
+    /// What the stiffness test does.
+    pub fn stiffness(&self) -> Stiffness {
+        self.stiffness
+    }
+
+    /// Every how many accepted steps the stiffness test runs (`NSTIFF`).
+    pub fn stiffness_interval(&self) -> u64 {
+        self.stiffness_interval
     }
 
     /// Checks every parameter (also done by [`Integrator::workspace`], so a configuration
@@ -217,7 +374,7 @@ impl Dopri5 {
     /// [`Error::InvalidParameter`] naming the first bad parameter.
     pub fn validate(&self) -> Result<()> {
         self.rtol.validate("integrator.rtol")?;
-        self.atol.validate("integrator.atol")?;
+        self.atol.validate_non_negative("integrator.atol")?;
         if let Some(h) = self.max_step {
             require_positive("integrator.max_step", h)?;
         }
@@ -226,6 +383,13 @@ impl Dopri5 {
         }
         if self.max_steps == 0 {
             return Err(Error::invalid("integrator.max_steps", 0.0, "at least 1"));
+        }
+        if self.stiffness_interval == 0 {
+            return Err(Error::invalid(
+                "integrator.stiffness_interval",
+                0.0,
+                "at least 1",
+            ));
         }
         let in_range = |name: &str, v: f64, ok: bool, expected: &str| {
             if v.is_finite() && ok {
@@ -247,13 +411,14 @@ impl Dopri5 {
             (0.0..=0.2).contains(&b),
             "in [0, 0.2]",
         )?;
-        let u = self.uround;
-        in_range(
-            "integrator.uround",
-            u,
-            u > 1e-35 && u < 1.0,
-            "in (1e-35, 1)",
-        )?;
+        if let Some(u) = self.uround {
+            in_range(
+                "integrator.uround",
+                u,
+                u > 1e-35 && u < 1.0,
+                "in (1e-35, 1)",
+            )?;
+        }
         Ok(())
     }
 
@@ -306,19 +471,116 @@ impl Dopri5 {
             lit::<T>(1e-6).min(hmax)
         }
     }
+
+    /// Why a trial step from `(t0, y)` of size `h` with stages `k` and result `y_new`
+    /// came out non-finite: the time of the first non-finite stage (`None` when every
+    /// stage and the result are finite), or the error of a zero error scale (a component
+    /// that is 0 under `atol = 0`).
+    fn diagnose<T: Scalar, S: OdeState<T>>(
+        &self,
+        t0: T,
+        h: T,
+        t_new: T,
+        y: &S,
+        y_new: &S,
+        k: &[S; STAGES],
+    ) -> Result<Option<f64>> {
+        if let Some(i) = k.iter().position(|ki| !ki.is_finite()) {
+            let t_i = if C[i] == 1.0 {
+                t_new
+            } else {
+                t0 + lit::<T>(C[i]) * h
+            };
+            return Ok(Some(to_f64(t_i)));
+        }
+        if !y_new.is_finite() {
+            return Ok(Some(to_f64(t_new)));
+        }
+        for i in 0..S::DIM {
+            let magnitude = y.component(i).abs().max(y_new.component(i).abs());
+            if self.scale(i, magnitude) == T::zero() {
+                let name = match self.atol {
+                    Tolerance::Scalar(_) => "integrator.atol".to_string(),
+                    Tolerance::PerComponent(_) => format!("integrator.atol[{i}]"),
+                };
+                return Err(Error::invalid(
+                    name,
+                    self.atol.get(i),
+                    format!(
+                        "> 0 here: component {i} of the state is 0 at t = {}, where a pure \
+                         relative tolerance cannot measure its error",
+                        to_f64(t0)
+                    ),
+                ));
+            }
+        }
+        Ok(None)
+    }
 }
 
-/// What the last accepted step left for dense output: Hairer's `RCONT1..RCONT5`.
+/// The stiffness test's state (Hairer's `HLAMB`, `IASTI`, `NONSTI`).
 #[derive(Clone, Copy, Debug)]
-struct DenseStep<T, S> {
-    t_old: T,
-    h: T,
-    rcont: [S; 5],
+struct StiffnessTest<T> {
+    h_lambda: T,
+    stiff_steps: u32,
+    calm_steps: u32,
+    fired: Option<(T, T)>,
+}
+
+impl<T: Scalar> StiffnessTest<T> {
+    fn new() -> Self {
+        StiffnessTest {
+            h_lambda: T::zero(),
+            stiff_steps: 0,
+            calm_steps: 0,
+            fired: None,
+        }
+    }
+
+    /// Whether the test runs after accepted step number `accepted`.
+    #[inline(always)]
+    fn due(&self, accepted: u64, interval: u64) -> bool {
+        accepted.is_multiple_of(interval) || self.stiff_steps > 0
+    }
+
+    /// One test after the accepted step `t0 → t0 + h`: `Some(h·λ)` when the 15th stiff
+    /// step is reached.
+    fn update<S: OdeState<T>>(
+        &mut self,
+        t0: T,
+        h: T,
+        k: &[S; STAGES],
+        y_new: &S,
+        y_stage6: &S,
+    ) -> Option<T> {
+        let (mut num, mut den) = (T::zero(), T::zero());
+        for i in 0..S::DIM {
+            num += (k[6].component(i) - k[5].component(i)).powi(2);
+            den += (y_new.component(i) - y_stage6.component(i)).powi(2);
+        }
+        if den > T::zero() {
+            self.h_lambda = h.abs() * (num / den).sqrt();
+        }
+        if self.h_lambda > lit(3.25) {
+            self.calm_steps = 0;
+            self.stiff_steps += 1;
+            if self.stiff_steps == 15 {
+                self.fired.get_or_insert((t0, self.h_lambda));
+                return Some(self.h_lambda);
+            }
+        } else {
+            self.calm_steps += 1;
+            if self.calm_steps == 6 {
+                self.stiff_steps = 0;
+            }
+        }
+        None
+    }
 }
 
 /// Scratch memory of [`Dopri5`]: the step size, FSAL derivative and controller state
-/// carried from step to step, counters, and the dense-output coefficients of the last
-/// accepted step.
+/// carried from step to step, counters, the stiffness test, the dense-output
+/// coefficients of the last accepted step and the event scan.
 #[derive(Clone, Debug)]
 pub struct Dopri5Workspace<T, S> {
     k1: S,
@@ -329,11 +591,15 @@ pub struct Dopri5Workspace<T, S> {
     attempts: u64,
     accepted: u64,
     rejected: u64,
-    dense: Option<DenseStep<T, S>>,
+    call_end: Option<T>,
+    call_attempts: u64,
+    stiffness: StiffnessTest<T>,
+    dense: Option<Contd5<T, S>>,
+    events: EventScratch<T>,
 }
 
 impl<T: Scalar, S: OdeState<T>> Dopri5Workspace<T, S> {
-    fn new() -> Self {
+    fn new(events: EventScratch<T>) -> Self {
         Dopri5Workspace {
             k1: S::zero(),
             k1_valid: false,
@@ -343,7 +609,11 @@ impl<T: Scalar, S: OdeState<T>> Dopri5Workspace<T, S> {
             attempts: 0,
             accepted: 0,
             rejected: 0,
+            call_end: None,
+            call_attempts: 0,
+            stiffness: StiffnessTest::new(),
             dense: None,
+            events,
         }
     }
 
@@ -352,9 +622,15 @@ impl<T: Scalar, S: OdeState<T>> Dopri5Workspace<T, S> {
         self.h
     }
 
-    /// Attempted steps so far (Hairer's `NSTEP`), the quantity limited by `max_steps`.
+    /// Attempted steps so far over the workspace's life (Hairer's `NSTEP`).
     pub fn attempts(&self) -> u64 {
         self.attempts
+    }
+
+    /// Attempted steps of the current integration towards one `t_end`, the quantity
+    /// limited by [`Dopri5::max_steps`].
+    pub fn call_attempts(&self) -> u64 {
+        self.call_attempts
     }
 
     /// Accepted steps so far (`NACCPT`).
@@ -371,6 +647,12 @@ impl<T: Scalar, S: OdeState<T>> Dopri5Workspace<T, S> {
     /// `(t_old, h)` of the last accepted step, the interval covered by dense output.
     pub fn last_step(&self) -> Option<(T, T)> {
         self.dense.as_ref().map(|d| (d.t_old, d.h))
+    }
+
+    /// `(t, h·λ)` where the stiffness test first fired ([`Stiffness::Warn`]): the start of
+    /// the 15th stiff step, and its estimate of h·λ.
+    pub fn stiffness(&self) -> Option<(T, T)> {
+        self.stiffness.fired
     }
 }
 
@@ -389,13 +671,14 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
         self.validate()?;
         self.rtol.check_len("dopri5 rtol", S::DIM)?;
         self.atol.check_len("dopri5 atol", S::DIM)?;
-        Ok(Dopri5Workspace::new())
+        Ok(Dopri5Workspace::new(EventScratch::none()))
     }
 
     /// Invalidates the FSAL derivative, so the next step evaluates `f(t, y)` afresh (one
     /// extra rhs evaluation). The step size and controller state are kept.
     fn restart<S: OdeState<T>>(&self, workspace: &mut Dopri5Workspace<T, S>) {
         workspace.k1_valid = false;
+        workspace.events.restart();
     }
 
     fn step_from<S, F>(
@@ -413,9 +696,10 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
         F: RightHandSide<T, S>,
     {
         let t0 = *t;
-        if !crate::greater(t_end, t0) {
+        if !crate::greater(t_end, t0) || !t_end.is_finite() {
             return Err(Error::Config(format!(
-                "a step was requested towards t_end = {t_end}, which is not after t = {t0}"
+                "a step was requested towards t_end = {t_end}, which is not a finite time \
+                 after t = {t0}"
             )));
         }
         self.rtol.check_len("dopri5 rtol", S::DIM)?;
@@ -427,13 +711,17 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
                 detail: ", on entry to a dopri5 step".into(),
             });
         }
+        if ws.call_end != Some(t_end) {
+            ws.call_end = Some(t_end);
+            ws.call_attempts = 0;
+        }
 
         let safe: T = lit(self.safety);
         let facc1: T = lit(1.0 / self.fac_min);
         let facc2: T = lit(1.0 / self.fac_max);
         let beta: T = lit(self.beta);
         let expo1: T = lit(0.2 - self.beta * 0.75);
-        let uround: T = lit(self.uround);
+        let uround: T = self.uround.map_or_else(T::default_epsilon, lit);
         let hmax: Option<T> = self.max_step.map(lit);
         let limit = |h: T| hmax.map_or(h, |m| h.min(m));
 
@@ -461,9 +749,11 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
                 None => self.hinit(rhs, t0, y, &ws.k1, limit(t_end - t0), stats),
             }),
         };
+        // The time of a non-finite stage of the last trial, while trials keep failing so.
+        let mut non_finite_at: Option<f64> = None;
 
         loop {
-            if ws.attempts >= self.max_steps {
+            if ws.call_attempts >= self.max_steps {
                 ws.h = Some(h);
                 return Err(Error::StepLimit {
                     t: to_f64(t0),
@@ -472,9 +762,19 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
             }
             if !crate::greater(h, T::zero()) || lit::<T>(0.1) * h <= t0.abs() * uround {
                 ws.h = Some(h);
-                return Err(Error::StepSizeUnderflow {
-                    t: to_f64(t0),
-                    step: to_f64(h),
+                return Err(match non_finite_at {
+                    Some(t_bad) => Error::NonFinite {
+                        what: "right-hand side".into(),
+                        t: t_bad,
+                        detail: format!(
+                            ", in every trial step from t = {t0} down to h = {:e}",
+                            to_f64(h)
+                        ),
+                    },
+                    None => Error::StepSizeUnderflow {
+                        t: to_f64(t0),
+                        step: to_f64(h),
+                    },
                 });
             }
             let h_proposed = h;
@@ -486,6 +786,7 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
                 t0 + h
             };
             ws.attempts += 1;
+            ws.call_attempts += 1;
 
             let stages = tableau::stages(rhs, t0, t_new, y, h, ws.k1);
             let y_new = stages.y_new;
@@ -546,22 +847,25 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
                 ws.last_rejected = false;
                 ws.accepted += 1;
                 stats.steps_accepted += 1;
-
-                // Dense output (CONTD5 coefficients).
-                let y_diff = y_new.add_scaled(-T::one(), y);
-                let bspl = S::zero()
-                    .add_scaled(h, &ws.k1)
-                    .add_scaled(-T::one(), &y_diff);
-                let rcont4 = y_diff.add_scaled(-T::one(), &bspl).add_scaled(-h, &k7);
-                let rcont5 = S::zero().add_scaled(h, &combine(&D, &k));
-                ws.dense = Some(DenseStep {
-                    t_old: t0,
-                    h,
-                    rcont: [*y, y_diff, bspl, rcont4, rcont5],
-                });
-
-                ws.k1 = k7;
                 ws.h = Some(h_new);
+
+                if self.stiffness != Stiffness::Off
+                    && ws.stiffness.due(ws.accepted, self.stiffness_interval)
+                {
+                    let fired = ws.stiffness.update(t0, h, &k, &y_new, &stages.y_stage6);
+                    if let (Some(h_lambda), Stiffness::Stop) = (fired, self.stiffness) {
+                        return Err(Error::Stiff {
+                            t: to_f64(t0),
+                            h_lambda: to_f64(h_lambda),
+                        });
+                    }
+                }
+
+                ws.dense = Some(Contd5::new(t0, t_new, h, y, &y_new, &k));
+                ws.k1 = k7;
+                if last {
+                    ws.call_end = None;
+                }
                 *y = y_new;
                 *t = t_new;
                 return Ok(());
@@ -569,8 +873,10 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
 
             // Rejected.
             let shrink = if finite {
+                non_finite_at = None;
                 facc1.min(err.powf(expo1) / safe)
             } else {
+                non_finite_at = self.diagnose(t0, h, t_new, y, &y_new, &k)?;
                 facc1
             };
             h /= shrink;
@@ -590,18 +896,53 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
     /// step `[t_old, t_old + h]` (with a relative slack of 1e-12 at both ends).
     fn interpolate<S: OdeState<T>>(&self, ws: &Dopri5Workspace<T, S>, t: T) -> Option<S> {
         let d = ws.dense.as_ref()?;
-        let t_new = d.t_old + d.h;
-        let slack = lit::<T>(1e-12) * d.t_old.abs().max(t_new.abs()).max(d.h);
-        if !(t >= d.t_old - slack && t <= t_new + slack) {
+        let slack = lit::<T>(1e-12) * d.t_old.abs().max(d.t_new.abs()).max(d.h);
+        if !(t >= d.t_old - slack && t <= d.t_new + slack) {
             return None;
         }
-        let theta = (t - d.t_old) / d.h;
-        let theta1 = T::one() - theta;
-        let [r1, r2, r3, r4, r5] = &d.rcont;
-        let inner = r4.add_scaled(theta1, r5);
-        let inner = r3.add_scaled(theta, &inner);
-        let inner = r2.add_scaled(theta1, &inner);
-        Some(r1.add_scaled(theta, &inner))
+        Some(d.at(t))
+    }
+
+    /// A workspace with the event scan's scratch sized for `events`.
+    fn event_workspace<S, G>(&self, events: &G) -> Result<Dopri5Workspace<T, S>>
+    where
+        S: OdeState<T>,
+        G: EventFunctions<T, S>,
+    {
+        let mut ws = Integrator::<T>::workspace::<S>(self)?;
+        ws.events = EventScratch::sized(events.count(), events.samples());
+        Ok(ws)
+    }
+
+    /// Events on Hairer's `CONTD5` (order 4), without right-hand-side evaluations; the
+    /// bracket is at most `2ε·max(|t|, |h|)` wide (see [`crate::events`]).
+    fn locate_event<S, F, G>(
+        &self,
+        ws: &mut Dopri5Workspace<T, S>,
+        _rhs: &mut F,
+        events: &mut G,
+        _stats: &mut StepStats,
+    ) -> Result<Option<Event<T, S>>>
+    where
+        S: OdeState<T>,
+        F: RightHandSide<T, S>,
+        G: EventFunctions<T, S>,
+    {
+        if !ws.events.is_ready() {
+            return Err(not_an_event_workspace("dopri5"));
+        }
+        let Some(d) = ws.dense else {
+            return Ok(None);
+        };
+        events::locate(
+            &mut ws.events,
+            |t| d.at(t),
+            d.t_old,
+            d.t_new,
+            d.h,
+            ws.accepted,
+            events,
+        )
     }
 }
 
@@ -617,7 +958,12 @@ mod tests {
             (d.safety, d.fac_min, d.fac_max, d.beta),
             (0.9, 0.2, 10.0, 0.04)
         );
-        assert_eq!(d.max_steps, 100_000);
+        assert_eq!(d.max_steps(), 100_000);
+        assert_eq!(d.uround(), None);
+        assert_eq!(
+            (d.stiffness(), d.stiffness_interval()),
+            (Stiffness::Warn, 1000)
+        );
         assert!(d.validate().is_ok());
         assert_eq!(Dopri5::new(1e-6, 1e-9).unwrap(), d);
     }
@@ -649,16 +995,33 @@ mod tests {
             name_of(d.clone().with_max_steps(0).unwrap_err()),
             "integrator.max_steps"
         );
-        let bad = Dopri5 {
-            beta: 0.5,
-            ..Dopri5::default()
-        };
-        assert_eq!(name_of(bad.validate().unwrap_err()), "integrator.beta");
+        assert_eq!(
+            name_of(d.clone().with_beta(0.5).unwrap_err()),
+            "integrator.beta"
+        );
         let bad = Dopri5 {
             fac_min: 2.0,
             ..Dopri5::default()
         };
         assert!(Integrator::<f64>::workspace::<Vector1<f64>>(&bad).is_err());
+        assert_eq!(
+            name_of(d.clone().with_step_ratios(2.0, 10.0).unwrap_err()),
+            "integrator.fac_min"
+        );
+        assert_eq!(
+            name_of(d.clone().with_uround(0.0).unwrap_err()),
+            "integrator.uround"
+        );
+        assert_eq!(
+            name_of(d.clone().with_stiffness(Stiffness::Stop, 0).unwrap_err()),
+            "integrator.stiffness_interval"
+        );
+        // A pure relative tolerance is valid; a negative one is not.
+        assert!(Dopri5::new(1e-6, 0.0).is_ok());
+        assert_eq!(
+            name_of(Dopri5::new(1e-6, -1e-9).unwrap_err()),
+            "integrator.atol"
+        );
     }
 
     #[test]

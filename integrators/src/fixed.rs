@@ -10,25 +10,101 @@
 //! t_s + i·h', so times do not accumulate rounding from step to step.
 
 use ismh::error::require_positive;
+use ismh::sim::integrator::{Event, EventFunctions};
 use ismh::{lit, to_f64, Error, Integrator, OdeState, Result, RightHandSide, Scalar, StepStats};
 use serde::{Deserialize, Serialize};
 
-use crate::tableau;
+use crate::events::{self, not_an_event_workspace, EventScratch};
+use crate::tableau::{self, Contd5};
 
 /// Name of the step-size parameter in error messages.
 const STEP_PARAM: &str = "integrator.step";
 
 /// Scratch memory of the fixed-step methods: the plan of steps towards the current
-/// `t_end` (nothing of the solution is carried between steps).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FixedStepWorkspace<T> {
+/// `t_end`; in a workspace made for events, also the last step (for its continuous
+/// extension) and the event scan. Nothing of the solution is carried between steps
+/// otherwise.
+#[derive(Clone, Debug)]
+pub struct FixedStepWorkspace<T, S> {
     segment: Option<Segment<T>>,
+    steps: u64,
+    last: Option<LastStep<T, S>>,
+    /// `(t, y, f(t, y))` at the end of the last step, evaluated by the event scan of
+    /// [`Dp5Fixed`]: the next step's first stage if it starts there.
+    fsal: Option<(T, S, S)>,
+    events: EventScratch<T>,
 }
 
-impl<T> Default for FixedStepWorkspace<T> {
-    fn default() -> Self {
-        FixedStepWorkspace { segment: None }
+impl<T: Scalar, S> FixedStepWorkspace<T, S> {
+    fn new(events: EventScratch<T>) -> Self {
+        FixedStepWorkspace {
+            segment: None,
+            steps: 0,
+            last: None,
+            fsal: None,
+            events,
+        }
     }
+
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+}
+
+/// One step as a continuous extension needs it: its ends and stages (`k[0]` for Euler,
+/// `k[..4]` for RK4, `k[..6]` for DP5 with, once evaluated, `CONTD5`).
+#[derive(Clone, Copy, Debug)]
+struct LastStep<T, S> {
+    t_old: T,
+    t_new: T,
+    h: T,
+    y_old: S,
+    y_new: S,
+    k: [S; 6],
+    contd5: Option<Contd5<T, S>>,
+}
+
+/// Which continuous extension a method has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Extension {
+    /// Euler's straight line `y₀ + (t − t₀) k₁`, order 1.
+    Line,
+    /// RK4's free cubic extension, order 3 (Hairer–Nørsett–Wanner §II.6):
+    /// `b₁(θ) = θ − 3θ²/2 + 2θ³/3`, `b₂ = b₃ = θ² − 2θ³/3`, `b₄ = −θ²/2 + 2θ³/3`.
+    Rk4Cubic,
+    /// Hairer's `CONTD5`, order 4 (needs f at the step end: one evaluation).
+    Contd5,
+}
+
+impl<T: Scalar, S: OdeState<T>> LastStep<T, S> {
+    /// The continuous extension at `t`.
+    fn at(&self, extension: Extension, t: T) -> S {
+        match (extension, &self.contd5) {
+            (Extension::Contd5, Some(c)) => c.at(t),
+            (Extension::Rk4Cubic, _) => {
+                let theta = (t - self.t_old) / self.h;
+                let (th2, th3) = (theta * theta, theta * theta * theta);
+                let two_thirds = lit::<T>(2.0 / 3.0);
+                let b1 = theta - lit::<T>(1.5) * th2 + two_thirds * th3;
+                let b23 = th2 - two_thirds * th3;
+                let b4 = -lit::<T>(0.5) * th2 + two_thirds * th3;
+                let sum = S::zero()
+                    .add_scaled(b1, &self.k[0])
+                    .add_scaled(b23, &self.k[1])
+                    .add_scaled(b23, &self.k[2])
+                    .add_scaled(b4, &self.k[3]);
+                self.y_old.add_scaled(self.h, &sum)
+            }
+            _ => self.y_old.add_scaled(t - self.t_old, &self.k[0]),
+        }
+    }
+}
+
+/// The stages of one fixed step and its result.
+struct Advanced<S> {
+    y_new: S,
+    k: [S; 6],
 }
 
 /// The steps planned from `start` to `end`: `n` steps of `h`, the i-th ending at
@@ -146,7 +222,7 @@ pub struct Dp5Fixed {
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn fixed_step<T, S, F, A>(
-    workspace: &mut FixedStepWorkspace<T>,
+    workspace: &mut FixedStepWorkspace<T, S>,
     step: f64,
     evals_per_step: u64,
     advance: A,
@@ -161,15 +237,16 @@ where
     T: Scalar,
     S: OdeState<T>,
     F: RightHandSide<T, S>,
-    A: FnOnce(&mut F, S, T, T, &S, T) -> S,
+    A: FnOnce(&mut F, S, T, T, &S, T) -> Advanced<S>,
 {
     if !(step > 0.0 && step.is_finite()) {
         require_positive(STEP_PARAM, step)?;
     }
     let t0 = *t;
-    if !crate::greater(t_end, t0) {
+    if !crate::greater(t_end, t0) || !t_end.is_finite() {
         return Err(Error::Config(format!(
-            "a step was requested towards t_end = {t_end}, which is not after t = {t0}"
+            "a step was requested towards t_end = {t_end}, which is not a finite time \
+             after t = {t0}"
         )));
     }
     let mut segment = match workspace.segment {
@@ -184,12 +261,17 @@ where
             step: to_f64(segment.h),
         });
     }
-    let k1 = match first {
-        Some(f) => *f,
-        None => rhs.eval(t0, y),
+    let mut evals = evals_per_step;
+    let k1 = match (first, workspace.fsal.take()) {
+        (Some(f), _) => *f,
+        (None, Some((tf, yf, kf))) if tf == t0 && yf == *y => {
+            evals -= 1;
+            kf
+        }
+        (None, _) => rhs.eval(t0, y),
     };
-    let y_new = advance(rhs, k1, t0, t_new, y, h);
-    stats.rhs_evals += evals_per_step;
+    let Advanced { y_new, k } = advance(rhs, k1, t0, t_new, y, h);
+    stats.rhs_evals += evals;
     if !y_new.is_finite() {
         return Err(Error::NonFinite {
             what: "state".into(),
@@ -197,6 +279,18 @@ where
             detail: format!(", after one step of size h = {:e}", to_f64(h)),
         });
     }
+    if workspace.events.is_ready() {
+        workspace.last = Some(LastStep {
+            t_old: t0,
+            t_new,
+            h,
+            y_old: *y,
+            y_new,
+            k,
+            contd5: None,
+        });
+    }
+    workspace.steps += 1;
     *y = y_new;
     *t = t_new;
     segment.taken += 1;
@@ -205,16 +299,67 @@ where
     Ok(())
 }
 
-fn euler_advance<T, S, F>(_rhs: &mut F, k1: S, _t: T, _t_new: T, y: &S, h: T) -> S
+/// The event scan of the fixed-step methods on their continuous extension.
+fn fixed_locate<T, S, F, G>(
+    name: &str,
+    extension: Extension,
+    ws: &mut FixedStepWorkspace<T, S>,
+    rhs: &mut F,
+    events: &mut G,
+    stats: &mut StepStats,
+) -> Result<Option<Event<T, S>>>
+where
+    T: Scalar,
+    S: OdeState<T>,
+    F: RightHandSide<T, S>,
+    G: EventFunctions<T, S>,
+{
+    if !ws.events.is_ready() {
+        return Err(not_an_event_workspace(name));
+    }
+    let Some(last) = ws.last.as_mut() else {
+        return Ok(None);
+    };
+    if extension == Extension::Contd5 && last.contd5.is_none() && events.count() > 0 {
+        let k7 = rhs.eval(last.t_new, &last.y_new);
+        stats.rhs_evals += 1;
+        let [k1, k2, k3, k4, k5, k6] = last.k;
+        let k = [k1, k2, k3, k4, k5, k6, k7];
+        last.contd5 = Some(Contd5::new(
+            last.t_old,
+            last.t_new,
+            last.h,
+            &last.y_old,
+            &last.y_new,
+            &k,
+        ));
+        ws.fsal = Some((last.t_new, last.y_new, k7));
+    }
+    let last = *last;
+    events::locate(
+        &mut ws.events,
+        |t| last.at(extension, t),
+        last.t_old,
+        last.t_new,
+        last.h,
+        ws.steps,
+        events,
+    )
+}
+
+fn euler_advance<T, S, F>(_rhs: &mut F, k1: S, _t: T, _t_new: T, y: &S, h: T) -> Advanced<S>
 where
     T: Scalar,
     S: OdeState<T>,
     F: RightHandSide<T, S>,
 {
-    y.add_scaled(h, &k1)
+    Advanced {
+        y_new: y.add_scaled(h, &k1),
+        k: [k1, S::zero(), S::zero(), S::zero(), S::zero(), S::zero()],
+    }
 }
 
-fn rk4_advance<T, S, F>(rhs: &mut F, k1: S, t: T, t_new: T, y: &S, h: T) -> S
+fn rk4_advance<T, S, F>(rhs: &mut F, k1: S, t: T, t_new: T, y: &S, h: T) -> Advanced<S>
 where
     T: Scalar,
     S: OdeState<T>,
@@ -230,20 +375,27 @@ where
         .add_scaled(two, &k2)
         .add_scaled(two, &k3)
         .add_scaled(T::one(), &k4);
-    y.add_scaled(h / lit::<T>(6.0), &sum)
+    Advanced {
+        y_new: y.add_scaled(h / lit::<T>(6.0), &sum),
+        k: [k1, k2, k3, k4, S::zero(), S::zero()],
+    }
 }
 
-fn dp5_advance<T, S, F>(rhs: &mut F, k1: S, t: T, t_new: T, y: &S, h: T) -> S
+fn dp5_advance<T, S, F>(rhs: &mut F, k1: S, t: T, t_new: T, y: &S, h: T) -> Advanced<S>
 where
     T: Scalar,
     S: OdeState<T>,
     F: RightHandSide<T, S>,
 {
-    tableau::stages(rhs, t, t_new, y, h, k1).y_new
+    let stages = tableau::stages(rhs, t, t_new, y, h, k1);
+    Advanced {
+        y_new: stages.y_new,
+        k: stages.k,
+    }
 }
 
 macro_rules! fixed_step_method {
-    ($ty:ident, $name:literal, $order:literal, $evals:literal, $advance:ident) => {
+    ($ty:ident, $name:literal, $order:literal, $evals:literal, $advance:ident, $ext:expr) => {
         impl $ty {
             /// Creates the method with step size `step`.
             ///
@@ -257,7 +409,7 @@ macro_rules! fixed_step_method {
         }
 
         impl<T: Scalar> Integrator<T> for $ty {
-            type Workspace<S: OdeState<T>> = FixedStepWorkspace<T>;
+            type Workspace<S: OdeState<T>> = FixedStepWorkspace<T, S>;
 
             fn name(&self) -> &'static str {
                 $name
@@ -267,18 +419,20 @@ macro_rules! fixed_step_method {
                 $order
             }
 
-            fn workspace<S: OdeState<T>>(&self) -> Result<FixedStepWorkspace<T>> {
+            fn workspace<S: OdeState<T>>(&self) -> Result<FixedStepWorkspace<T, S>> {
                 require_positive(STEP_PARAM, self.step)?;
-                Ok(FixedStepWorkspace::default())
+                Ok(FixedStepWorkspace::new(EventScratch::none()))
             }
 
-            fn restart<S: OdeState<T>>(&self, workspace: &mut FixedStepWorkspace<T>) {
+            fn restart<S: OdeState<T>>(&self, workspace: &mut FixedStepWorkspace<T, S>) {
                 workspace.segment = None;
+                workspace.fsal = None;
+                workspace.events.restart();
             }
 
             fn step_from<S, F>(
                 &self,
-                workspace: &mut FixedStepWorkspace<T>,
+                workspace: &mut FixedStepWorkspace<T, S>,
                 rhs: &mut F,
                 first: Option<&S>,
                 t: &mut T,
@@ -303,13 +457,42 @@ macro_rules! fixed_step_method {
                     stats,
                 )
             }
+
+            /// A workspace that records each step for the event scan.
+            fn event_workspace<S, G>(&self, events: &G) -> Result<FixedStepWorkspace<T, S>>
+            where
+                S: OdeState<T>,
+                G: EventFunctions<T, S>,
+            {
+                require_positive(STEP_PARAM, self.step)?;
+                Ok(FixedStepWorkspace::new(EventScratch::sized(
+                    events.count(),
+                    events.samples(),
+                )))
+            }
+
+            /// Events on the method's continuous extension (see [`crate::events`]).
+            fn locate_event<S, F, G>(
+                &self,
+                workspace: &mut FixedStepWorkspace<T, S>,
+                rhs: &mut F,
+                events: &mut G,
+                stats: &mut StepStats,
+            ) -> Result<Option<Event<T, S>>>
+            where
+                S: OdeState<T>,
+                F: RightHandSide<T, S>,
+                G: EventFunctions<T, S>,
+            {
+                fixed_locate($name, $ext, workspace, rhs, events, stats)
+            }
         }
     };
 }
 
-fixed_step_method!(Euler, "euler", 1, 1, euler_advance);
-fixed_step_method!(Rk4, "rk4", 4, 4, rk4_advance);
-fixed_step_method!(Dp5Fixed, "dp5", 5, 6, dp5_advance);
+fixed_step_method!(Euler, "euler", 1, 1, euler_advance, Extension::Line);
+fixed_step_method!(Rk4, "rk4", 4, 4, rk4_advance, Extension::Rk4Cubic);
+fixed_step_method!(Dp5Fixed, "dp5", 5, 6, dp5_advance, Extension::Contd5);
 
 #[cfg(test)]
 mod tests {

@@ -13,6 +13,23 @@
 //! run lives in the integrator's workspace, created once per run, and stepping allocates
 //! nothing. Every step stops exactly at the requested end time, never beyond it.
 //!
+//! **Events** ([`events`]): every integrator locates sign changes of scalar event
+//! functions g(t, y) on its continuous extension of each step (Dopri5: Hairer's
+//! `CONTD5`, no extra right-hand-side evaluation), direction-aware, several functions at
+//! once with the earliest taken, double crossings inside a step included, to a bracket a
+//! few units in the last place wide; known discontinuity times ([`TimeEvents`]) are
+//! landed on instead of rejected down to. [`EventDriver`] runs from event to event and
+//! restarts cleanly after the caller changed the state or the vector field; the
+//! step-level interface is [`ismh::Integrator::locate_event`].
+//!
+//! **The contract** (as Hairer's `dopri5.f` where it defines one): non-finite times are
+//! refused; the underflow test uses the scalar type's epsilon; a non-finite right-hand
+//! side is reported as such with its time; [`Dopri5::max_steps`] bounds the steps of one
+//! integration towards an end time; configuration is validated wherever it comes from
+//! (private fields, checked setters); [`Dopri5`] has Hairer's stiffness detection
+//! ([`Stiffness`]) and pure relative tolerances (`atol = 0`); [`ismh::integrate`]
+//! integrates backwards when `t1 < t0`.
+//!
 //! ```
 //! use ismh::{integrate, StepStats};
 //! use ismh_integrators::{Dopri5, Rk4};
@@ -46,11 +63,14 @@
 )]
 
 mod dopri5;
+pub mod events;
 mod fixed;
 pub mod tableau;
 
-pub use dopri5::{Dopri5, Dopri5Workspace, Tolerance};
+pub use dopri5::{Dopri5, Dopri5Workspace, Stiffness, Tolerance};
+pub use events::{EventDriver, EventSet, NoEvents, Stop, TimeEvents};
 pub use fixed::{Dp5Fixed, Euler, FixedStepWorkspace, Rk4};
+pub use ismh::sim::integrator::{Direction, Event, EventFunctions};
 
 /// `a > b`, written so that NaN on either side gives `false`.
 #[inline(always)]

@@ -96,6 +96,55 @@ pub(crate) struct Stages<S> {
     pub(crate) k: [S; STAGES - 1],
     /// `y + h Σ b_i k_i`.
     pub(crate) y_new: S,
+    /// The argument of the sixth stage, `y + h Σ a_6j k_j` (Hairer's `YSTI`, used by the
+    /// stiffness test).
+    pub(crate) y_stage6: S,
+}
+
+/// Hairer's `CONTD5`: the continuous extension of one Dormand–Prince step, order 4
+/// (docs/method.md §16.5, (16.9)).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Contd5<T, S> {
+    /// Start of the step.
+    pub(crate) t_old: T,
+    /// End of the step (exactly the time the step reached).
+    pub(crate) t_new: T,
+    /// Step size.
+    pub(crate) h: T,
+    /// `RCONT1 … RCONT5`.
+    rcont: [S; 5],
+}
+
+impl<T: Scalar, S: OdeState<T>> Contd5<T, S> {
+    /// The coefficients from the step `(t_old, y) → (t_new, y_new)` of size `h` and its
+    /// seven stages (`k[6] = f(t_new, y_new)`).
+    #[inline(always)]
+    pub(crate) fn new(t_old: T, t_new: T, h: T, y: &S, y_new: &S, k: &[S; STAGES]) -> Self {
+        let y_diff = y_new.add_scaled(-T::one(), y);
+        let bspl = S::zero()
+            .add_scaled(h, &k[0])
+            .add_scaled(-T::one(), &y_diff);
+        let rcont4 = y_diff.add_scaled(-T::one(), &bspl).add_scaled(-h, &k[6]);
+        let rcont5 = S::zero().add_scaled(h, &combine(&D, k));
+        Contd5 {
+            t_old,
+            t_new,
+            h,
+            rcont: [*y, y_diff, bspl, rcont4, rcont5],
+        }
+    }
+
+    /// The extension at `t` (any `t`; meaningful inside the step).
+    #[inline]
+    pub(crate) fn at(&self, t: T) -> S {
+        let theta = (t - self.t_old) / self.h;
+        let theta1 = T::one() - theta;
+        let [r1, r2, r3, r4, r5] = &self.rcont;
+        let inner = r4.add_scaled(theta1, r5);
+        let inner = r3.add_scaled(theta, &inner);
+        let inner = r2.add_scaled(theta1, &inner);
+        r1.add_scaled(theta, &inner)
+    }
 }
 
 /// `Σ_j w_j k_j` over the given weights, skipping zero weights.
@@ -130,16 +179,22 @@ where
     F: RightHandSide<T, S>,
 {
     let mut k = [k1; STAGES - 1];
+    let mut y_stage = *y;
     for i in 1..STAGES - 1 {
         let t_i = if C[i] == 1.0 {
             t_new
         } else {
             t + lit::<T>(C[i]) * h
         };
-        k[i] = rhs.eval(t_i, &step_to(y, h, &A[i][..i], &k[..i]));
+        y_stage = step_to(y, h, &A[i][..i], &k[..i]);
+        k[i] = rhs.eval(t_i, &y_stage);
     }
     let y_new = step_to(y, h, &B[..STAGES - 1], &k);
-    Stages { k, y_new }
+    Stages {
+        k,
+        y_new,
+        y_stage6: y_stage,
+    }
 }
 
 #[cfg(test)]

@@ -819,7 +819,7 @@ fn step_through<const D: usize>(
                 .step(&mut ws, &mut rhs, &mut t, &mut y, t_end, &mut stats)
                 .unwrap();
             assert!(t > t_old && t <= t_end);
-            if let Some(h_max) = integrator.max_step {
+            if let Some(h_max) = integrator.max_step() {
                 assert!(t - t_old <= h_max * (1.0 + 1e-12));
             }
         }
@@ -1133,10 +1133,8 @@ fn rk4_and_dopri5_work_in_f32() {
         assert_eq!(t, t_end);
     }
 
-    let dopri5 = Dopri5 {
-        uround: f64::from(f32::EPSILON),
-        ..Dopri5::new(1e-5, 1e-5).unwrap()
-    };
+    // The underflow test uses f32's epsilon by default.
+    let dopri5 = Dopri5::new(1e-5, 1e-5).unwrap();
     let y = integrate(
         &dopri5,
         rhs,
@@ -1167,11 +1165,10 @@ fn configurations_deserialize_from_numbers_lists_and_partial_maps() {
     .unwrap();
     assert_eq!(
         partial,
-        Dopri5 {
-            safety: 0.8,
-            fac_max: 5.0,
-            ..Dopri5::default()
-        }
+        Dopri5::default()
+            .with_safety(0.8)
+            .and_then(|d| d.with_step_ratios(0.2, 5.0))
+            .unwrap()
     );
     let unknown = Dopri5::deserialize(MapDeserializer::<_, DeError>::new(
         [("tolerance", 1e-6)].into_iter(),
