@@ -141,7 +141,7 @@ pub enum Stiffness {
 ///
 /// As in `dopri5.f`: at most [`Dopri5::max_steps`] attempted steps per call — here per
 /// integration towards one `t_end` (the count starts again when a different `t_end` is
-/// requested or a step lands on it); a step size with `0.1·|h| ≤ |t|·uround` is an
+/// requested); a step size with `0.1·|h| ≤ |t|·uround` is an
 /// underflow, `uround` being the scalar's machine epsilon unless set; the stiffness test
 /// (`NSTIFF`): every [`Dopri5::stiffness_interval`] accepted steps, and at every step
 /// once it fired, `h·λ ≈ |h|·‖k₇ − k₆‖/‖y₁ − y_stage6‖` (both stages are evaluated at
@@ -524,35 +524,67 @@ struct StiffnessTest<T> {
     h_lambda: T,
     stiff_steps: u32,
     calm_steps: u32,
+    /// Every how many accepted steps the test runs (`NSTIFF`); 0: never.
+    interval: u64,
+    /// The accepted step after which the test runs next: the next multiple of the
+    /// interval (`MOD(NACCPT, NSTIFF) = 0`), or the next step while the problem looks
+    /// stiff (`IASTI > 0`).
+    next: u64,
     fired: Option<(T, T)>,
 }
 
 impl<T: Scalar> StiffnessTest<T> {
-    fn new() -> Self {
+    /// The test every `interval` accepted steps (`None`: no test).
+    fn new(interval: Option<u64>) -> Self {
         StiffnessTest {
             h_lambda: T::zero(),
             stiff_steps: 0,
             calm_steps: 0,
+            interval: interval.unwrap_or(0),
+            next: interval.unwrap_or(u64::MAX),
             fired: None,
         }
     }
 
     /// Whether the test runs after accepted step number `accepted`.
     #[inline(always)]
-    fn due(&self, accepted: u64, interval: u64) -> bool {
-        accepted.is_multiple_of(interval) || self.stiff_steps > 0
+    fn due(&self, accepted: u64) -> bool {
+        accepted >= self.next
     }
 
-    /// One test after the accepted step `t0 → t0 + h`: `Some(h·λ)` when the 15th stiff
-    /// step is reached.
+    /// One test after accepted step number `accepted`, `t0 → t0 + h` from `y` with
+    /// stages `k`: `Some(h·λ)` when the 15th stiff step is reached.
+    #[cold]
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
     fn update<S: OdeState<T>>(
+        &mut self,
+        accepted: u64,
+        t0: T,
+        h: T,
+        y: &S,
+        k: &[S; STAGES],
+        y_new: &S,
+    ) -> Option<T> {
+        let fired = self.test(t0, h, y, k, y_new);
+        self.next = if self.stiff_steps > 0 {
+            accepted + 1
+        } else {
+            (accepted / self.interval + 1) * self.interval
+        };
+        fired
+    }
+
+    /// Hairer's test proper.
+    fn test<S: OdeState<T>>(
         &mut self,
         t0: T,
         h: T,
+        y: &S,
         k: &[S; STAGES],
         y_new: &S,
-        y_stage6: &S,
     ) -> Option<T> {
+        let y_stage6 = tableau::stage_argument(y, h, 5, k);
         let (mut num, mut den) = (T::zero(), T::zero());
         for i in 0..S::DIM {
             num += (k[6].component(i) - k[5].component(i)).powi(2);
@@ -591,7 +623,8 @@ pub struct Dopri5Workspace<T, S> {
     attempts: u64,
     accepted: u64,
     rejected: u64,
-    call_end: Option<T>,
+    /// The `t_end` of the current integration (NaN: none).
+    call_end: T,
     call_attempts: u64,
     stiffness: StiffnessTest<T>,
     dense: Option<Contd5<T, S>>,
@@ -599,7 +632,7 @@ pub struct Dopri5Workspace<T, S> {
 }
 
 impl<T: Scalar, S: OdeState<T>> Dopri5Workspace<T, S> {
-    fn new(events: EventScratch<T>) -> Self {
+    fn new(stiffness_interval: Option<u64>, events: EventScratch<T>) -> Self {
         Dopri5Workspace {
             k1: S::zero(),
             k1_valid: false,
@@ -609,9 +642,9 @@ impl<T: Scalar, S: OdeState<T>> Dopri5Workspace<T, S> {
             attempts: 0,
             accepted: 0,
             rejected: 0,
-            call_end: None,
+            call_end: lit(f64::NAN),
             call_attempts: 0,
-            stiffness: StiffnessTest::new(),
+            stiffness: StiffnessTest::new(stiffness_interval),
             dense: None,
             events,
         }
@@ -671,7 +704,8 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
         self.validate()?;
         self.rtol.check_len("dopri5 rtol", S::DIM)?;
         self.atol.check_len("dopri5 atol", S::DIM)?;
-        Ok(Dopri5Workspace::new(EventScratch::none()))
+        let interval = (self.stiffness != Stiffness::Off).then_some(self.stiffness_interval);
+        Ok(Dopri5Workspace::new(interval, EventScratch::none()))
     }
 
     /// Invalidates the FSAL derivative, so the next step evaluates `f(t, y)` afresh (one
@@ -696,11 +730,14 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
         F: RightHandSide<T, S>,
     {
         let t0 = *t;
-        if !crate::greater(t_end, t0) || !t_end.is_finite() {
-            return Err(Error::Config(format!(
+        let not_after = || {
+            Error::Config(format!(
                 "a step was requested towards t_end = {t_end}, which is not a finite time \
                  after t = {t0}"
-            )));
+            ))
+        };
+        if !crate::greater(t_end, t0) {
+            return Err(not_after());
         }
         self.rtol.check_len("dopri5 rtol", S::DIM)?;
         self.atol.check_len("dopri5 atol", S::DIM)?;
@@ -711,8 +748,11 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
                 detail: ", on entry to a dopri5 step".into(),
             });
         }
-        if ws.call_end != Some(t_end) {
-            ws.call_end = Some(t_end);
+        if ws.call_end != t_end {
+            if !t_end.is_finite() {
+                return Err(not_after());
+            }
+            ws.call_end = t_end;
             ws.call_attempts = 0;
         }
 
@@ -849,10 +889,8 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
                 stats.steps_accepted += 1;
                 ws.h = Some(h_new);
 
-                if self.stiffness != Stiffness::Off
-                    && ws.stiffness.due(ws.accepted, self.stiffness_interval)
-                {
-                    let fired = ws.stiffness.update(t0, h, &k, &y_new, &stages.y_stage6);
+                if ws.stiffness.due(ws.accepted) {
+                    let fired = ws.stiffness.update(ws.accepted, t0, h, y, &k, &y_new);
                     if let (Some(h_lambda), Stiffness::Stop) = (fired, self.stiffness) {
                         return Err(Error::Stiff {
                             t: to_f64(t0),
@@ -863,9 +901,6 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
 
                 ws.dense = Some(Contd5::new(t0, t_new, h, y, &y_new, &k));
                 ws.k1 = k7;
-                if last {
-                    ws.call_end = None;
-                }
                 *y = y_new;
                 *t = t_new;
                 return Ok(());

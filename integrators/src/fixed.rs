@@ -46,7 +46,8 @@ impl<T: Scalar, S> FixedStepWorkspace<T, S> {
         }
     }
 
-    /// Steps taken so far.
+    /// Steps taken so far in a workspace made for events (the count identifies the step
+    /// the event scan works on; other workspaces do not count).
     pub fn steps(&self) -> u64 {
         self.steps
     }
@@ -214,14 +215,15 @@ pub struct Dp5Fixed {
 }
 
 /// The shared fixed-step driver: follows (or makes) the plan towards `t_end`, counts,
-/// checks finiteness.
+/// checks finiteness; with `RECORD` (a workspace made for events) it also keeps the step
+/// for the continuous extension and takes the first stage the event scan evaluated.
 ///
 /// `advance(rhs, k1, t, t_new, y, h)` takes one step of size `h` from `(t, y)` with first
 /// stage `k1 = f(t, y)` (evaluated here, or the caller's for `step_from`); `t_new = t + h`
 /// is passed separately so the last step evaluates its `c = 1` stage exactly at `t_end`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn fixed_step<T, S, F, A>(
+fn fixed_step<T, S, F, A, const RECORD: bool>(
     workspace: &mut FixedStepWorkspace<T, S>,
     step: f64,
     evals_per_step: u64,
@@ -243,14 +245,18 @@ where
         require_positive(STEP_PARAM, step)?;
     }
     let t0 = *t;
-    if !crate::greater(t_end, t0) || !t_end.is_finite() {
-        return Err(Error::Config(format!(
+    let not_after = || {
+        Error::Config(format!(
             "a step was requested towards t_end = {t_end}, which is not a finite time \
              after t = {t0}"
-        )));
+        ))
+    };
+    if !crate::greater(t_end, t0) {
+        return Err(not_after());
     }
     let mut segment = match workspace.segment {
         Some(seg) if seg.continues(t0, t_end) => seg,
+        _ if !t_end.is_finite() => return Err(not_after()),
         _ => Segment::plan(step, t0, t_end),
     };
     let t_new = segment.time(segment.taken + 1);
@@ -262,7 +268,8 @@ where
         });
     }
     let mut evals = evals_per_step;
-    let k1 = match (first, workspace.fsal.take()) {
+    let fsal = if RECORD { workspace.fsal.take() } else { None };
+    let k1 = match (first, fsal) {
         (Some(f), _) => *f,
         (None, Some((tf, yf, kf))) if tf == t0 && yf == *y => {
             evals -= 1;
@@ -279,7 +286,7 @@ where
             detail: format!(", after one step of size h = {:e}", to_f64(h)),
         });
     }
-    if workspace.events.is_ready() {
+    if RECORD {
         workspace.last = Some(LastStep {
             t_old: t0,
             t_new,
@@ -289,8 +296,8 @@ where
             k,
             contd5: None,
         });
+        workspace.steps += 1;
     }
-    workspace.steps += 1;
     *y = y_new;
     *t = t_new;
     segment.taken += 1;
@@ -347,6 +354,7 @@ where
     )
 }
 
+#[inline(always)]
 fn euler_advance<T, S, F>(_rhs: &mut F, k1: S, _t: T, _t_new: T, y: &S, h: T) -> Advanced<S>
 where
     T: Scalar,
@@ -359,6 +367,7 @@ where
     }
 }
 
+#[inline(always)]
 fn rk4_advance<T, S, F>(rhs: &mut F, k1: S, t: T, t_new: T, y: &S, h: T) -> Advanced<S>
 where
     T: Scalar,
@@ -381,6 +390,7 @@ where
     }
 }
 
+#[inline(always)]
 fn dp5_advance<T, S, F>(rhs: &mut F, k1: S, t: T, t_new: T, y: &S, h: T) -> Advanced<S>
 where
     T: Scalar,
@@ -444,18 +454,37 @@ macro_rules! fixed_step_method {
                 S: OdeState<T>,
                 F: RightHandSide<T, S>,
             {
-                fixed_step(
-                    workspace,
-                    self.step,
-                    $evals,
-                    $advance::<T, S, F>,
-                    rhs,
-                    first,
-                    t,
-                    y,
-                    t_end,
-                    stats,
-                )
+                if workspace.events.is_ready() {
+                    fixed_step::<T, S, F, _, true>(
+                        workspace,
+                        self.step,
+                        $evals,
+                        |rhs: &mut F, k1: S, t: T, t_new: T, y: &S, h: T| {
+                            $advance(rhs, k1, t, t_new, y, h)
+                        },
+                        rhs,
+                        first,
+                        t,
+                        y,
+                        t_end,
+                        stats,
+                    )
+                } else {
+                    fixed_step::<T, S, F, _, false>(
+                        workspace,
+                        self.step,
+                        $evals,
+                        |rhs: &mut F, k1: S, t: T, t_new: T, y: &S, h: T| {
+                            $advance(rhs, k1, t, t_new, y, h)
+                        },
+                        rhs,
+                        first,
+                        t,
+                        y,
+                        t_end,
+                        stats,
+                    )
+                }
             }
 
             /// A workspace that records each step for the event scan.

@@ -96,9 +96,14 @@ pub(crate) struct Stages<S> {
     pub(crate) k: [S; STAGES - 1],
     /// `y + h Σ b_i k_i`.
     pub(crate) y_new: S,
-    /// The argument of the sixth stage, `y + h Σ a_6j k_j` (Hairer's `YSTI`, used by the
-    /// stiffness test).
-    pub(crate) y_stage6: S,
+}
+
+/// The argument `y + h Σ_j a_ij k_j` of stage `i` (0-based) from the stages before it,
+/// computed as [`stages`] computes it; stage 5's is Hairer's `YSTI` of the stiffness
+/// test.
+#[inline]
+pub(crate) fn stage_argument<T: Scalar, S: OdeState<T>>(y: &S, h: T, i: usize, k: &[S]) -> S {
+    step_to(y, h, &A[i][..i], &k[..i])
 }
 
 /// Hairer's `CONTD5`: the continuous extension of one Dormand–Prince step, order 4
@@ -179,22 +184,16 @@ where
     F: RightHandSide<T, S>,
 {
     let mut k = [k1; STAGES - 1];
-    let mut y_stage = *y;
     for i in 1..STAGES - 1 {
         let t_i = if C[i] == 1.0 {
             t_new
         } else {
             t + lit::<T>(C[i]) * h
         };
-        y_stage = step_to(y, h, &A[i][..i], &k[..i]);
-        k[i] = rhs.eval(t_i, &y_stage);
+        k[i] = rhs.eval(t_i, &step_to(y, h, &A[i][..i], &k[..i]));
     }
     let y_new = step_to(y, h, &B[..STAGES - 1], &k);
-    Stages {
-        k,
-        y_new,
-        y_stage6: y_stage,
-    }
+    Stages { k, y_new }
 }
 
 #[cfg(test)]
