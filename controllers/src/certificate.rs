@@ -751,6 +751,7 @@ pub fn closed_form_gain(params: &IsmhFjrParams<f64>, rho: f64) -> Result<HinfNor
         value,
         peak_frequency: u.sqrt(),
         upper_bound: value,
+        evaluation_error: 0.0,
         iterations: 0,
     })
 }

@@ -108,6 +108,9 @@ pub enum Error {
     /// A configuration that is well-formed but cannot be used.
     #[error("invalid configuration: {0}")]
     Config(String),
+    /// An H∞ norm could not be computed (docs/method.md §10).
+    #[error(transparent)]
+    Norm(#[from] crate::hinf::norm::NormError),
 }
 
 impl Error {

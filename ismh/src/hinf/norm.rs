@@ -1,24 +1,46 @@
-//! H∞ norm of a stable LTI system, for checking the L2-gain certificates of spec §3
-//! against the true gain of a linear(ised) closed loop.
+//! H∞ norm of a stable LTI system (docs/method.md §10), for checking the L2-gain
+//! certificates of §3 and the Riccati designs of §11 against the true gain of a
+//! linear(ised) closed loop.
 //!
 //! For ẋ = A x + B_w w, z = C x + D w with A Hurwitz, G(s) = C (sI − A)⁻¹ B_w + D and
-//! ‖G‖∞ = sup_ω σ_max(G(jω)) (the L2 gain w → z from x(0) = 0).
+//! ‖G‖∞ = sup_ω σ_max(G(jω)) (the L2 gain w → z from x(0) = 0), (10.1).
 //!
-//! * [`hinf_norm`] — the two-step Hamiltonian iteration of Bruinsma and Steinbuch (1990),
-//!   a quadratically convergent refinement of the Boyd–Balakrishnan–Kabamba bisection:
+//! * [`hinf_norm`] — the Hamiltonian iteration of Bruinsma and Steinbuch (1990), a
+//!   quadratically convergent refinement of the Boyd–Balakrishnan–Kabamba bisection:
 //!   γ > σ_max(D) is a singular value of G(jω) iff jω is an eigenvalue of
 //!
 //! ```text
-//! H(γ) = [ A + B R⁻¹DᵀC          B R⁻¹Bᵀ           ]     R = γ²I − DᵀD
+//! H(γ) = [ A + B R⁻¹DᵀC          B R⁻¹Bᵀ           ]     R = γ²I − DᵀD          (10.2)
 //!        [ −Cᵀ(I + D R⁻¹Dᵀ)C     −(A + B R⁻¹DᵀC)ᵀ ]
 //! ```
 //!
 //!   so γ bounds the norm from above iff H(γ) has no eigenvalue on the imaginary axis.
-//!   Each step evaluates σ_max at the midpoints between consecutive imaginary
-//!   eigenvalues, which raises the lower bound; a final golden-section search sharpens
-//!   the peak frequency.
+//!   Each step tests σ_max at every candidate crossing and at the midpoints between
+//!   consecutive ones, which raises the lower bound; a final golden-section search
+//!   sharpens the peak frequency.
 //! * [`frequency_sweep`] — σ_max(G(jω)) on a grid of frequencies, by complex LU solve and
 //!   complex SVD; an independent cross-check.
+//!
+//! ## What is guaranteed
+//!
+//! The returned [`HinfNorm::value`] is attained, σ_max(G(j·peak_frequency)), so it is a
+//! lower bound up to the rounding of one frequency-response evaluation. The
+//! [`HinfNorm::upper_bound`] comes from a level γ at which no *candidate* crossing raises
+//! σ_max above γ. A computed eigenvalue counts as a candidate when its distance from the
+//! imaginary axis is within its own error estimate, 20n·ε·‖H‖·κ(λ) with κ(λ) its
+//! condition number ([`eigen::eigenvalue_condition`]) — so a nearly double eigenvalue
+//! (two crossings about to merge at the peak) is never missed — and extra candidates only
+//! cost evaluations: the candidates split the frequency axis into intervals on each of
+//! which σ_max − γ keeps its sign, and each interval is tested. Hence
+//!
+//! ```text
+//! value ≤ ‖G‖∞ ≤ upper_bound ≤ value · (1 + 2 rel_tol)        (relative accuracy 2 rel_tol)
+//! ```
+//!
+//! with rel_tol ≥ 10⁻¹⁴, up to the first-order validity of the eigenvalue error estimate.
+//! The eigenvalues come from [`eigen::eigenvalues`] (QR iteration with exceptional
+//! shifts, balanced, with unbalanced and nalgebra fallbacks), which does not give up on
+//! the symmetric spectra of Hamiltonian matrices.
 //!
 //! These are analysis tools: they allocate ([`DMatrix`]) and are not meant for the
 //! simulation loop.
@@ -32,28 +54,161 @@
 //! let one = |v: f64| DMatrix::from_element(1, 1, v);
 //! let norm = hinf_norm(&one(-2.0), &one(1.0), &one(1.0), &one(0.0), 1e-10)?;
 //! assert!((norm.value - 0.5).abs() < 1e-12);
+//! assert!(norm.value <= norm.upper_bound && norm.upper_bound <= 0.5 * (1.0 + 2e-10));
 //! assert_eq!(norm.peak_frequency, 0.0);
 //! # Ok::<(), ismh::Error>(())
 //! ```
 
-use nalgebra::{Complex, DMatrix};
+use nalgebra::{Complex, DMatrix, Dim, Matrix, RawStorage};
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
 
 use crate::error::{Error, Result};
+use crate::hinf::eigen::{self, EigenError};
+
+/// Most Hamiltonian eigenvalue problems one norm computation may solve.
+const MAX_NORM_ITERATIONS: usize = 200;
+
+/// Why an H∞ norm could not be computed (docs/method.md §10).
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum NormError {
+    /// A has an eigenvalue with Re λ ≥ 0: the norm is infinite.
+    #[error(
+        "A is not Hurwitz: eigenvalue {re:.6e} {im:+.6e}j has real part >= 0, so the H∞ norm \
+         is infinite (stabilise the loop first)"
+    )]
+    NotHurwitz {
+        /// Real part of the offending eigenvalue.
+        re: f64,
+        /// Its imaginary part.
+        im: f64,
+    },
+    /// An eigenvalue problem failed (non-finite or extreme data).
+    #[error(transparent)]
+    Eigen(#[from] EigenError),
+    /// The singular value decomposition of G(jω) failed.
+    #[error(
+        "the singular values of G(jω) at ω = {omega} did not converge (non-finite or extreme \
+         data)"
+    )]
+    SingularValues {
+        /// The frequency.
+        omega: f64,
+    },
+    /// The iteration did not prove an upper bound in its step budget.
+    #[error(
+        "the H∞ norm iteration proved no upper bound in {iterations} steps (lower bound \
+         {lower}); loosen rel_tol"
+    )]
+    NoConvergence {
+        /// The lower bound reached.
+        lower: f64,
+        /// Steps taken.
+        iterations: usize,
+    },
+}
 
 /// The H∞ norm of an LTI system and where it is attained.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HinfNorm {
-    /// ‖G‖∞ = sup_ω σ_max(G(jω)) (an attained value σ_max(G(j·peak_frequency))).
+    /// ‖G‖∞ = sup_ω σ_max(G(jω)) (an attained value σ_max(G(j·peak_frequency)): a lower
+    /// bound).
     pub value: f64,
     /// The frequency ω ≥ 0 (rad/s) of the peak; +∞ when the supremum is σ_max(D) at
-    /// ω → ∞.
+    /// ω → ∞ (written `"inf"` in JSON, which has no infinity).
+    #[serde(with = "extended_float")]
     pub peak_frequency: f64,
-    /// The upper bound proved by the last Hamiltonian test (no imaginary eigenvalue):
-    /// value ≤ ‖G‖∞ ≤ upper_bound.
+    /// The upper bound proved by the last Hamiltonian test, widened by
+    /// `evaluation_error` (module docs): value ≤ ‖G‖∞ ≤ upper_bound ≤
+    /// value·(1 + 2 rel_tol)(1 + evaluation_error).
     pub upper_bound: f64,
+    /// The relative accuracy of one evaluation of σ_max(G(jω)) at the peak,
+    /// 10·n·ε·(κ₂(jωI − A)‖C‖‖(jωI − A)⁻¹B‖ + ‖D‖)/value: the limit the data's
+    /// conditioning puts on any norm code.
+    pub evaluation_error: f64,
     /// Number of Hamiltonian eigenvalue problems solved.
     pub iterations: usize,
+}
+
+impl HinfNorm {
+    /// (upper_bound − value)/value: the relative accuracy achieved (0 for a zero norm).
+    pub fn relative_gap(&self) -> f64 {
+        if self.value > 0.0 {
+            (self.upper_bound - self.value) / self.value
+        } else {
+            0.0
+        }
+    }
+
+    fn zero() -> Self {
+        HinfNorm {
+            value: 0.0,
+            peak_frequency: 0.0,
+            upper_bound: 0.0,
+            evaluation_error: 0.0,
+            iterations: 0,
+        }
+    }
+}
+
+/// Serde for an f64 that may be infinite or NaN: finite values as numbers, the others as
+/// the strings `"inf"`, `"-inf"`, `"nan"` (JSON has no infinity; a bare `null` would
+/// lose the meaning).
+pub mod extended_float {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Repr {
+        Number(f64),
+        Text(String),
+    }
+
+    /// Writes `v` (module docs).
+    ///
+    /// # Errors
+    /// The serializer's.
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else if v.is_nan() {
+            s.serialize_str("nan")
+        } else if *v > 0.0 {
+            s.serialize_str("inf")
+        } else {
+            s.serialize_str("-inf")
+        }
+    }
+
+    /// Reads a number or one of `"inf"`, `"-inf"`, `"nan"`.
+    ///
+    /// # Errors
+    /// Any other string.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        match Repr::deserialize(d)? {
+            Repr::Number(v) => Ok(v),
+            Repr::Text(t) => match t.as_str() {
+                "inf" | "+inf" | "infinity" => Ok(f64::INFINITY),
+                "-inf" | "-infinity" => Ok(f64::NEG_INFINITY),
+                "nan" => Ok(f64::NAN),
+                other => Err(serde::de::Error::custom(format!(
+                    "expected a number, \"inf\", \"-inf\" or \"nan\", found \"{other}\""
+                ))),
+            },
+        }
+    }
+}
+
+/// Any nalgebra matrix (fixed or dynamic size, owned or a view) as a [`DMatrix`]: where
+/// the fixed sizes of a design meet the dynamic [`StateSpace`].
+pub fn dense<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(m: &Matrix<f64, R, C, S>) -> DMatrix<f64> {
+    DMatrix::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
+}
+
+/// A candidate imaginary-axis eigenvalue jω of H(γ), located to within ±radius.
+struct Crossing {
+    omega: f64,
+    radius: f64,
 }
 
 /// A continuous-time LTI system ẋ = A x + B w, z = C x + D w.
@@ -108,26 +263,20 @@ impl StateSpace {
     /// The eigenvalues of A (the poles).
     ///
     /// # Errors
-    /// [`Error::Config`] when the eigenvalue iteration does not converge.
+    /// [`NormError::Eigen`] when the eigenvalue iteration does not converge.
     pub fn poles(&self) -> Result<Vec<Complex<f64>>> {
-        eigenvalues(&self.a, "A")
+        Ok(eigen::eigenvalues(&self.a, "A").map_err(NormError::from)?)
     }
 
     /// Fails unless every pole has a negative real part.
     ///
     /// # Errors
-    /// [`Error::Config`] naming the first pole with Re λ ≥ 0.
+    /// [`NormError::NotHurwitz`] naming the first pole with Re λ ≥ 0.
     pub fn require_hurwitz(&self) -> Result<()> {
-        for p in self.poles()? {
-            if p.re >= 0.0 {
-                return Err(Error::Config(format!(
-                    "A is not Hurwitz: eigenvalue {:.6e} {:+.6e}j has real part >= 0, so the \
-                     H∞ norm is infinite (stabilise the loop first)",
-                    p.re, p.im
-                )));
-            }
+        match self.poles()?.into_iter().find(|p| p.re >= 0.0) {
+            Some(p) => Err(NormError::NotHurwitz { re: p.re, im: p.im }.into()),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     /// G(jω) = C (jωI − A)⁻¹ B + D.
@@ -155,12 +304,15 @@ impl StateSpace {
     /// σ_max(G(jω)).
     ///
     /// # Errors
-    /// As [`StateSpace::frequency_response`]; [`Error::Config`] if the SVD fails.
+    /// As [`StateSpace::frequency_response`]; [`NormError::SingularValues`] if the SVD
+    /// fails.
     pub fn gain_at(&self, omega: f64) -> Result<f64> {
-        max_singular_value(self.frequency_response(omega)?)
+        Ok(max_singular_value(self.frequency_response(omega)?)
+            .ok_or(NormError::SingularValues { omega })?)
     }
 
-    /// ‖G‖∞ by the Bruinsma–Steinbuch iteration; see [`hinf_norm`].
+    /// ‖G‖∞ by the Bruinsma–Steinbuch iteration with the guarantees of the module docs;
+    /// see [`hinf_norm`].
     ///
     /// # Errors
     /// As [`hinf_norm`].
@@ -168,146 +320,212 @@ impl StateSpace {
         self.require_hurwitz()?;
         crate::error::require_positive("hinf_norm.rel_tol", rel_tol)?;
         let rel_tol = rel_tol.max(1e-14);
-        let (p_out, m_in) = (self.c.nrows(), self.b.ncols());
-        if p_out == 0 || m_in == 0 {
-            return Ok(HinfNorm {
-                value: 0.0,
-                peak_frequency: 0.0,
-                upper_bound: 0.0,
-                iterations: 0,
-            });
+        if self.c.nrows() == 0 || self.b.ncols() == 0 {
+            return Ok(HinfNorm::zero());
         }
-        let sigma_d = if self.d.is_empty() {
-            0.0
-        } else {
-            max_singular_value(self.d.map(|v| Complex::new(v, 0.0)))?
-        };
-        // Initial lower bound: ω = 0, ω = ∞ and the "most resonant" pole frequency.
-        let poles = self.poles()?;
-        let mut lower = sigma_d;
-        let mut peak = f64::INFINITY;
-        let mut candidates = vec![0.0];
-        let resonant = poles
-            .iter()
-            .filter(|p| p.im.abs() > 0.0)
-            .max_by(|x, y| {
-                let score = |p: &Complex<f64>| (p.im / p.re).abs() / p.norm();
-                score(x).total_cmp(&score(y))
-            })
-            .map(|p| p.norm())
-            .or_else(|| poles.iter().map(|p| p.norm()).reduce(f64::min));
-        candidates.extend(resonant);
-        for w in candidates {
-            let g = self.gain_at(w)?;
-            if g > lower || (g >= lower && peak.is_infinite()) {
-                lower = g;
-                peak = w;
-            }
-        }
+        let (mut lower, mut peak) = self.initial_lower_bound()?;
         if lower == 0.0 {
-            // G ≡ 0 at these frequencies: fall back to a coarse sweep to find any gain.
-            for k in -40..=40 {
-                let w = 10f64.powf(k as f64 / 8.0);
-                let g = self.gain_at(w)?;
-                if g > lower {
-                    lower = g;
-                    peak = w;
-                }
-            }
-            if lower == 0.0 {
-                return Ok(HinfNorm {
-                    value: 0.0,
-                    peak_frequency: 0.0,
-                    upper_bound: 0.0,
-                    iterations: 0,
-                });
-            }
+            return Ok(HinfNorm::zero());
         }
-        let mut bracket: Option<(f64, f64)> = None;
         let mut iterations = 0;
-        let upper;
-        loop {
-            if iterations >= 200 {
-                return Err(Error::Config(format!(
-                    "H∞ norm iteration did not converge in 200 steps (bounds {lower} .. ?)"
-                )));
+        let mut points;
+        let level = loop {
+            if iterations >= MAX_NORM_ITERATIONS {
+                return Err(NormError::NoConvergence { lower, iterations }.into());
             }
             let gamma = lower * (1.0 + 2.0 * rel_tol);
             iterations += 1;
-            let crossings = self.imaginary_axis_crossings(gamma)?;
-            if crossings.is_empty() {
-                upper = gamma;
-                break;
-            }
-            // σ_max exceeds γ between consecutive crossings; test the midpoints.
-            let mut points = crossings;
-            if points.len() % 2 == 1 {
-                points.insert(0, 0.0);
-            }
-            let mut improved = false;
+            // 0, then every candidate crossing: σ_max − γ keeps its sign between two
+            // consecutive points, so testing each point and each midpoint finds every
+            // interval where σ_max > γ (module docs). A candidate located only to within
+            // a window wider than its neighbours' spacing is searched over the window.
+            let candidates = self.crossing_candidates(gamma)?;
+            points = vec![0.0];
+            points.extend(candidates.iter().map(|c| c.omega));
+            points.sort_by(f64::total_cmp);
+            points.dedup();
+            let mut best = (peak, lower);
+            let mut consider = |w: f64, g: f64| {
+                if g > best.1 {
+                    best = (w, g);
+                }
+            };
             for pair in points.windows(2) {
-                let mid = 0.5 * (pair[0] + pair[1]);
-                let g = self.gain_at(mid)?;
-                if g > lower {
-                    lower = g;
-                    peak = mid;
-                    bracket = Some((pair[0], pair[1]));
-                    improved = true;
+                for w in [0.5 * (pair[0] + pair[1]), pair[1]] {
+                    consider(w, self.gain_at(w)?);
                 }
             }
-            if !improved {
-                // Crossings that raise no midpoint are numerical: γ is an upper bound up to
-                // the eigenvalue accuracy.
-                upper = gamma;
-                break;
+            for c in candidates.iter().filter(|c| c.radius > 1e-9 * c.omega) {
+                let (w, g) = self.golden_peak((c.omega - c.radius).max(0.0), c.omega + c.radius)?;
+                consider(w, g);
             }
-        }
-        // Sharpen the peak frequency inside the last bracket (golden section on σ_max).
-        if let Some((lo, hi)) = bracket {
+            (peak, lower) = best;
+            if lower <= gamma {
+                break gamma;
+            }
+        };
+        // Sharpen the peak between the candidates around it (golden section on σ_max).
+        let left = points
+            .iter()
+            .copied()
+            .filter(|w| *w < peak)
+            .reduce(f64::max);
+        let right = points
+            .iter()
+            .copied()
+            .filter(|w| *w > peak)
+            .reduce(f64::min);
+        if let (Some(lo), Some(hi)) = (left, right) {
             let (w, g) = self.golden_peak(lo, hi)?;
             if g > lower {
                 lower = g;
                 peak = w;
             }
         }
+        // σ_max(G(jω)) itself is only known to the accuracy of the solve with jωI − A:
+        // widen the proved level by that error at the peak (module docs).
+        let evaluation_error = self.evaluation_error(peak, lower)?;
         Ok(HinfNorm {
             value: lower,
             peak_frequency: peak,
-            upper_bound: upper.max(lower),
+            upper_bound: (level * (1.0 + evaluation_error)).max(lower),
+            evaluation_error,
             iterations,
         })
     }
 
-    /// The frequencies ω ≥ 0, ascending, where jω is an eigenvalue of H(γ).
-    fn imaginary_axis_crossings(&self, gamma: f64) -> Result<Vec<f64>> {
+    /// The relative error of one evaluation of σ_max(G(jω)) = `value`:
+    /// 10·n·ε·(κ₂(jωI − A)·‖C‖·‖(jωI − A)⁻¹B‖ + ‖D‖)/value (Frobenius norms; the first
+    /// term is the LU solve's error, the ratio to `value` the cancellation in G). 0 at
+    /// ω = ∞, where G = D exactly.
+    fn evaluation_error(&self, omega: f64, value: f64) -> Result<f64> {
+        let n = self.a.nrows();
+        if !omega.is_finite() || n == 0 || value <= 0.0 {
+            return Ok(0.0);
+        }
+        let mut shifted = self.a.map(|v| Complex::new(-v, 0.0));
+        for i in 0..n {
+            shifted[(i, i)] += Complex::new(0.0, omega);
+        }
+        let x = shifted
+            .clone()
+            .lu()
+            .solve(&self.b.map(|v| Complex::new(v, 0.0)))
+            .ok_or(NormError::SingularValues { omega })?;
+        let svd = nalgebra::SVD::try_new(shifted, false, false, f64::EPSILON, 10_000)
+            .ok_or(NormError::SingularValues { omega })?;
+        let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
+        let smin = svd
+            .singular_values
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        if smin.is_nan() || smin <= 0.0 {
+            return Ok(f64::INFINITY);
+        }
+        let absolute = smax / smin * self.c.norm() * x.norm() + self.d.norm();
+        Ok(10.0 * n as f64 * f64::EPSILON * absolute / value)
+    }
+
+    /// max{σ_max(D), σ_max(G(jω))} over ω = 0 and the pole frequencies |p| and |Im p|
+    /// (with a coarse sweep when all of these vanish), and where it is attained.
+    fn initial_lower_bound(&self) -> Result<(f64, f64)> {
+        let sigma_d = if self.d.is_empty() {
+            0.0
+        } else {
+            max_singular_value(self.d.map(|v| Complex::new(v, 0.0))).ok_or(
+                NormError::SingularValues {
+                    omega: f64::INFINITY,
+                },
+            )?
+        };
+        let mut best = (f64::INFINITY, sigma_d);
+        let mut candidates = vec![0.0];
+        for p in self.poles()? {
+            candidates.push(p.norm());
+            if p.im > 0.0 {
+                candidates.push(p.im);
+            }
+        }
+        for w in candidates {
+            let g = self.gain_at(w)?;
+            if g > best.1 || (g >= best.1 && best.0.is_infinite()) {
+                best = (w, g);
+            }
+        }
+        if best.1 == 0.0 {
+            // G vanishes at these frequencies: look for any gain on a coarse sweep.
+            for k in -40..=40 {
+                let w = 10f64.powf(k as f64 / 8.0);
+                let g = self.gain_at(w)?;
+                if g > best.1 {
+                    best = (w, g);
+                }
+            }
+        }
+        Ok((best.1, best.0))
+    }
+
+    /// H(γ) of (10.2).
+    fn hamiltonian(&self, gamma: f64) -> Result<DMatrix<f64>> {
         let n = self.a.nrows();
         let m_in = self.b.ncols();
         let (a, b, c, d) = (&self.a, &self.b, &self.c, &self.d);
         let r = DMatrix::<f64>::identity(m_in, m_in) * (gamma * gamma) - d.transpose() * d;
-        let r_inv = r.clone().try_inverse().ok_or_else(|| Error::Singular {
+        let r_inv = r.try_inverse().ok_or_else(|| Error::Singular {
             what: "γ²I − DᵀD".into(),
             t: 0.0,
             hint: "γ equals a singular value of D".into(),
         })?;
         let a_h = a + b * &r_inv * d.transpose() * c;
-        let top_right = b * &r_inv * b.transpose();
         let p_out = c.nrows();
-        let bottom_left =
-            -(c.transpose() * (DMatrix::identity(p_out, p_out) + d * &r_inv * d.transpose()) * c);
         let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
         h.view_mut((0, 0), (n, n)).copy_from(&a_h);
-        h.view_mut((0, n), (n, n)).copy_from(&top_right);
-        h.view_mut((n, 0), (n, n)).copy_from(&bottom_left);
+        h.view_mut((0, n), (n, n))
+            .copy_from(&(b * &r_inv * b.transpose()));
+        h.view_mut((n, 0), (n, n)).copy_from(
+            &(-(c.transpose()
+                * (DMatrix::identity(p_out, p_out) + d * &r_inv * d.transpose())
+                * c)),
+        );
         h.view_mut((n, n), (n, n)).copy_from(&(-a_h.transpose()));
+        Ok(h)
+    }
+
+    /// The eigenvalues of H(γ) that may lie on the imaginary axis — |Re λ| within the
+    /// eigenvalue's error estimate (module docs) — as frequencies with that error.
+    fn crossing_candidates(&self, gamma: f64) -> Result<Vec<Crossing>> {
+        let mut h = self.hamiltonian(gamma)?;
         nalgebra::linalg::balancing::balance_parlett_reinsch(&mut h);
         let scale = h.norm().max(f64::MIN_POSITIVE);
-        let mut out: Vec<f64> = eigenvalues(&h, "the Hamiltonian matrix")?
-            .into_iter()
-            .filter(|l| l.im >= 0.0 && l.re.abs() <= 1e-7 * l.norm() + 1e-13 * scale)
-            .map(|l| l.im)
-            .collect();
-        out.sort_by(f64::total_cmp);
-        out.dedup_by(|x, y| (*x - *y).abs() <= 1e-12 * x.abs().max(1.0));
+        let backward = 10.0 * h.nrows() as f64 * f64::EPSILON * scale;
+        let mut out = Vec::new();
+        for l in eigen::eigenvalues(&h, "the Hamiltonian matrix (10.2)").map_err(NormError::from)? {
+            if l.im < 0.0 {
+                continue;
+            }
+            let re = l.re.abs();
+            let radius = if re <= 1e-10 * l.norm() + backward {
+                re.max(backward)
+            } else if re <= 1e-2 * l.norm() + 10.0 * f64::EPSILON.sqrt() * scale {
+                // First-order error, capped by the √(backward error · ‖H‖) a (nearly)
+                // defective eigenvalue can move.
+                let error = (2.0 * backward * eigen::eigenvalue_condition(&h, l))
+                    .min(2.0 * (backward * scale).sqrt());
+                if re > error {
+                    continue;
+                }
+                error
+            } else {
+                continue;
+            };
+            // The true eigenvalue jω lies within `radius` of λ, so ω within
+            // Im λ ± radius (a real λ near 0: ω ∈ [0, radius]).
+            out.push(Crossing {
+                omega: l.im,
+                radius,
+            });
+        }
         Ok(out)
     }
 
@@ -340,13 +558,14 @@ impl StateSpace {
     }
 }
 
-/// ‖G‖∞ of ẋ = A x + B_w w, z = C x + D w for Hurwitz A, to relative accuracy `rel_tol`
-/// (clamped to ≥ 1e-14), by the Bruinsma–Steinbuch Hamiltonian iteration (module docs).
+/// ‖G‖∞ of ẋ = A x + B_w w, z = C x + D w for Hurwitz A, to relative accuracy
+/// 2·`rel_tol` (`rel_tol` clamped to ≥ 1e-14), by the Bruinsma–Steinbuch Hamiltonian
+/// iteration with the guarantees of the module docs (docs/method.md §10).
 ///
 /// # Errors
 /// [`Error::DimensionMismatch`] for inconsistent sizes, [`Error::InvalidParameter`] for a
-/// non-finite entry or `rel_tol` ≤ 0, [`Error::Config`] when A is not Hurwitz (naming
-/// the eigenvalue) or an eigenvalue iteration fails.
+/// non-finite entry or `rel_tol` ≤ 0, [`NormError::NotHurwitz`] naming the eigenvalue,
+/// [`NormError::Eigen`] when an eigenvalue iteration fails.
 pub fn hinf_norm(
     a: &DMatrix<f64>,
     bw: &DMatrix<f64>,
@@ -374,27 +593,16 @@ pub fn frequency_sweep(
     omegas.iter().map(|&w| Ok((w, sys.gain_at(w)?))).collect()
 }
 
-/// The largest singular value of a complex matrix.
-fn max_singular_value(m: DMatrix<Complex<f64>>) -> Result<f64> {
+/// The largest singular value of a complex matrix; `None` when the SVD fails.
+fn max_singular_value(m: DMatrix<Complex<f64>>) -> Option<f64> {
     if m.is_empty() {
-        return Ok(0.0);
+        return Some(0.0);
     }
-    let svd = nalgebra::SVD::try_new(m, false, false, f64::EPSILON, 10_000)
-        .ok_or_else(|| Error::Config("singular value decomposition did not converge".into()))?;
-    Ok(svd.singular_values.iter().copied().fold(0.0, f64::max))
-}
-
-/// Eigenvalues of a real square matrix via a bounded Schur iteration.
-fn eigenvalues(m: &DMatrix<f64>, what: &str) -> Result<Vec<Complex<f64>>> {
-    if m.is_empty() {
-        return Ok(Vec::new());
+    if m.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())) {
+        return None;
     }
-    if m.nrows() == 1 {
-        return Ok(vec![Complex::new(m[(0, 0)], 0.0)]);
-    }
-    let schur = nalgebra::Schur::try_new(m.clone(), f64::EPSILON, 100_000)
-        .ok_or_else(|| Error::Config(format!("eigenvalues of {what}: Schur iteration failed")))?;
-    Ok(schur.complex_eigenvalues().iter().copied().collect())
+    let svd = nalgebra::SVD::try_new(m, false, false, f64::EPSILON, 10_000)?;
+    Some(svd.singular_values.iter().copied().fold(0.0, f64::max))
 }
 
 #[cfg(test)]
