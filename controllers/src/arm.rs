@@ -211,7 +211,7 @@ impl<const N: usize, const S: usize> IsmhArmParams<N, S> {
             gamma: self.gamma,
         };
         let design = design_storage(&system, &lin, &surface, &weights)?;
-        let hinf = design.solution.controller()?;
+        let hinf = design.controller()?;
         let controller = IsmHinfRegulator {
             name: "ismh_arm".into(),
             system,

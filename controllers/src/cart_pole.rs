@@ -175,7 +175,7 @@ impl IsmhCartPoleParams {
             gamma: self.gamma,
         };
         let design = design_storage(&system, &lin, &surface, &weights)?;
-        let hinf = design.solution.controller()?;
+        let hinf = design.controller()?;
         let controller = IsmHinfRegulator {
             name: "ismh_cart_pole".into(),
             system,

@@ -219,18 +219,39 @@ pub struct HinfWeights<const N: usize> {
 }
 
 /// A regulator's H∞ design on the linearisation of its error system at e = 0.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RegulatorDesign<const N: usize, const M: usize, const P: usize> {
     /// The error system's linearisation: A = A_plant − B K.
     pub linearization: Linearization<f64, N, M, P>,
     /// g1 = [I − B(DB)⁻¹D] B⊥ at e = 0.
     pub g1: SMatrix<f64, N, P>,
     /// The Riccati problem (with the margin in the penalty).
-    pub problem: HinfRiccatiProblem<N, M, P>,
-    /// Its solution at γ.
-    pub solution: HinfRiccatiSolution<N, M, P>,
+    pub problem: HinfRiccatiProblem,
+    /// Its certified solution at γ (docs/method.md §11).
+    pub solution: HinfRiccatiSolution,
+    /// The storage V = xᵀXx of the solution (P = 2X), at the regulator's size.
+    pub storage: QuadraticStorage<f64, N>,
+    /// The margin δ designed in (the HJI on the linearisation is −δ‖e‖²).
+    pub margin: f64,
     /// The performance data of the certificate (without the margin).
     pub performance: QuadraticPerformance<f64, N>,
+}
+
+impl<const N: usize, const M: usize, const P: usize> RegulatorDesign<N, M, P> {
+    /// The nonlinear H∞ feedback u0 = −½Bᵀ∇V with the design's storage and γ.
+    ///
+    /// # Errors
+    /// γ not finite (an LQR design has no H∞ level).
+    pub fn controller(&self) -> Result<NonlinearHInf<f64, QuadraticStorage<f64, N>>> {
+        NonlinearHInf::new(self.storage, self.solution.gamma)
+    }
+
+    /// The design's margins next to what the numerics resolve: the level γ against the
+    /// certified ‖T_zw‖∞ and the margin δ against the Riccati residual
+    /// ([`HinfRiccatiSolution::numerics`], docs/method.md §11).
+    pub fn numerics(&self) -> Vec<ismh::NumericalCheck> {
+        self.solution.numerics(Some(self.margin))
+    }
 }
 
 /// Designs the quadratic storage for a regulator: linearises the pre-feedback error
@@ -240,7 +261,8 @@ pub struct RegulatorDesign<const N: usize, const M: usize, const P: usize> {
 ///
 /// # Errors
 /// A plant linearisation at another point than (x*, u*), DB singular, invalid weights,
-/// and the failures of [`HinfRiccatiProblem::solve`] (γ below γ*: `hinf.gamma`).
+/// and the failures of [`HinfRiccatiProblem::solve`] (γ below γ*, or a level its design
+/// does not certifiably achieve: `hinf.gamma`).
 pub fn design_storage<S, const N: usize, const M: usize, const P: usize>(
     system: &PreFeedbackSystem<f64, S, N, M>,
     plant_linearization: &Linearization<f64, N, M, P>,
@@ -272,18 +294,20 @@ where
         b_perp: at.b_perp,
         equilibrium_residual: at.equilibrium_residual,
     };
-    let problem = HinfRiccatiProblem::new(
-        linearization.a,
-        linearization.b,
-        g1,
-        weights.output_weight,
-        weights.penalty + SMatrix::<f64, N, N>::identity() * weights.margin,
+    let problem = HinfRiccatiProblem::from_fixed(
+        &linearization.a,
+        &linearization.b,
+        &g1,
+        &weights.output_weight,
+        &(weights.penalty + SMatrix::<f64, N, N>::identity() * weights.margin),
     )?;
     let solution = problem.solve(weights.gamma)?;
     Ok(RegulatorDesign {
         linearization,
         g1,
         problem,
+        storage: solution.storage::<N>()?,
+        margin: weights.margin,
         solution,
         performance: QuadraticPerformance {
             output_weight: weights.output_weight,

@@ -35,6 +35,7 @@
 //! certificate is checked over one period of k(t) by [`ismh::hinf::verify::verify_hji`]; the
 //! error system is linear, so a quadratic certificate on a ball holds everywhere.
 
+use ismh::hinf::norm::dense;
 use ismh::hinf::periodic::{HarmonicQuadraticStorage, PeriodicHinfProblem, PeriodicHinfSolution};
 use ismh::hinf::riccati::HinfRiccatiProblem;
 use ismh::{
@@ -43,7 +44,7 @@ use ismh::{
     SlidingSurface, StorageFunction, SwitchingFunction, SwitchingLaw, WeightedStateOutput,
 };
 use ismh_plants::VaryingStiffnessParameters;
-use nalgebra::{Matrix4, RowVector4, SMatrix, SVector, Vector1, Vector4};
+use nalgebra::{DMatrix, Matrix4, RowVector4, SMatrix, SVector, Vector1, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::backstepping::{BacksteppingGains, DerivativeModel, TrackingErrors};
@@ -321,9 +322,9 @@ pub struct VaryingDesign {
     /// The error system (the certificate's system).
     pub error_system: VaryingFjrErrorSystem<f64>,
     /// The periodic problem.
-    pub problem: PeriodicHinfProblem<4, 1, 1>,
+    pub problem: PeriodicHinfProblem,
     /// Its first-order solution.
-    pub solution: PeriodicHinfSolution<4, 1, 1>,
+    pub solution: PeriodicHinfSolution,
     /// V(x,t) = xᵀX(t)x.
     pub storage: HarmonicQuadraticStorage<f64, 4>,
     /// g1 = B⊥ (D B⊥ = 0).
@@ -414,21 +415,21 @@ impl IsmhFjrVaryingParams {
         let b = error_system.input_matrix(&Vector4::zeros(), 0.0);
         let g1 = error_system.unmatched_matrix(&Vector4::zeros(), 0.0);
         let rho2 = self.output_weight * self.output_weight;
-        let nominal = HinfRiccatiProblem::new(
-            a0,
-            b,
-            g1,
-            Matrix4::identity() * rho2,
-            Matrix4::identity() * (self.penalty + self.margin),
+        let nominal = HinfRiccatiProblem::from_fixed(
+            &a0,
+            &b,
+            &g1,
+            &(Matrix4::identity() * rho2),
+            &(Matrix4::identity() * (self.penalty + self.margin)),
         )?;
         let problem = PeriodicHinfProblem {
             nominal,
-            a_sin,
-            a_cos: Matrix4::zeros(),
+            a_sin: dense(&a_sin),
+            a_cos: DMatrix::zeros(4, 4),
             omega: self.model.stiffness_frequency,
         };
         let solution = problem.solve_first_order(self.gamma)?;
-        let storage = solution.storage()?;
+        let storage = solution.storage::<4>()?;
         Ok(VaryingDesign {
             error_system,
             problem,

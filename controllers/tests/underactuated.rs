@@ -38,7 +38,7 @@ fn assert_linear_hji_is_minus_margin<const N: usize, const M: usize, const P: us
         &lin.a,
         &lin.b,
         &design.g1,
-        &(design.solution.x * 2.0),
+        &design.storage.p,
         design.solution.gamma,
         &c,
         &design.performance.penalty,
@@ -66,7 +66,7 @@ fn cart_pole_storage_zeroes_the_linear_hji_up_to_the_margin_and_refuses_small_ga
     let bp = AffineSystem::<f64, 4, 1, 1>::unmatched_matrix(&d.controller.system, &zero, 0.0);
     assert!((d.design.g1 - bp).amax() < 1e-14 * bp.amax());
     // Below γ* the design is refused, naming the parameter.
-    let bracket = d.design.problem.optimal_gamma(1e4, 1e-4).unwrap();
+    let bracket = d.design.problem.optimal_gamma(1e-4).unwrap();
     assert!(params.gamma > bracket.feasible);
     let low = IsmhCartPoleParams {
         gamma: 0.9 * bracket.infeasible,
@@ -106,7 +106,7 @@ fn cart_pole_certified_region_is_bracketed_consistently() {
     let params = IsmhCartPoleParams::default_design();
     let d = params.design().unwrap();
     // Base region: the unit level set xᵀXx ≤ 1 of the storage V = xᵀXx.
-    let x = d.design.solution.x;
+    let x = d.design.storage.p * 0.5;
     let base = Region::Ellipsoid {
         center: Vector4::zeros(),
         shape: x,
@@ -216,7 +216,7 @@ fn arm_design_is_multi_input_with_orthogonal_surface_and_certified_near_the_set_
     assert!((d.design.g1.fixed_view::<2, 2>(2, 0) - minv).amax() < 1e-12);
     let w = SVector::<f64, 8>::from_fn(|i, _| [10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 0.1, 0.1][i]);
     assert_linear_hji_is_minus_margin(&d.design, &w, params.margin);
-    let bracket = d.design.problem.optimal_gamma(1e3, 1e-3).unwrap();
+    let bracket = d.design.problem.optimal_gamma(1e-3).unwrap();
     let low = IsmhArmParams {
         gamma: 0.9 * bracket.infeasible,
         ..params.clone()
@@ -227,7 +227,7 @@ fn arm_design_is_multi_input_with_orthogonal_surface_and_certified_near_the_set_
         bracket.infeasible, bracket.feasible
     );
     // The certified neighbourhood of the loaded set point.
-    let x = d.design.solution.x;
+    let x = d.design.storage.p * 0.5;
     let found = d
         .certificate
         .certified_region(

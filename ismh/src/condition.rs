@@ -56,6 +56,52 @@ impl fmt::Display for Condition {
     }
 }
 
+/// A certified margin next to what the floating-point computation behind it can
+/// resolve (docs/method.md §10, §11): a margin at or below the resolution is a warning —
+/// the certificate cannot be told apart from its failure at that level.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NumericalCheck {
+    /// Short identifier, e.g. `"hinf_level"`.
+    pub id: String,
+    /// What is compared, in words, with its section.
+    pub statement: String,
+    /// The certified margin.
+    pub margin: f64,
+    /// What the numerics resolve of that margin (an error estimate in the same units).
+    pub resolution: f64,
+    /// The relative residual of the equation behind it.
+    pub residual: f64,
+    /// The condition estimate of that equation (NaN when not estimated).
+    pub condition: f64,
+}
+
+impl NumericalCheck {
+    /// `true` when margin > resolution.
+    pub fn resolved(&self) -> bool {
+        self.margin > self.resolution
+    }
+}
+
+impl fmt::Display for NumericalCheck {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let detail = format!(
+            "margin {:.3e}, resolution {:.3e}; residual {:.1e}, condition {:.1e}",
+            self.margin, self.resolution, self.residual, self.condition
+        );
+        if self.resolved() {
+            write!(f, "resolved: {} ({detail})", self.statement)
+        } else {
+            write!(
+                f,
+                "WARNING: {} fails: the margin is below what the numerics resolve ({detail}); \
+                 the certificate cannot be trusted at this level — enlarge the margin (raise \
+                 γ or δ) or rescale the model",
+                self.statement
+            )
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -111,6 +111,13 @@ pub enum Error {
     /// An H∞ norm could not be computed (docs/method.md §10).
     #[error(transparent)]
     Norm(#[from] crate::hinf::norm::NormError),
+    /// A Riccati equation has no (computable) stabilising solution (docs/method.md §11).
+    #[error(transparent)]
+    Care(#[from] crate::hinf::care::CareError),
+    /// An H∞ Riccati design failed for a reason other than its level γ, or no level is
+    /// achievable (docs/method.md §11).
+    #[error("H∞ Riccati design at γ = {gamma}: {failure}", gamma = .0.gamma(), failure = .0)]
+    Riccati(crate::hinf::riccati::RiccatiFailure),
 }
 
 impl Error {

@@ -61,7 +61,7 @@ pub mod scalar;
 pub mod sim;
 pub mod sliding;
 
-pub use condition::Condition;
+pub use condition::{Condition, NumericalCheck};
 pub use error::{Error, Result};
 pub use hinf::periodic::HarmonicQuadraticStorage;
 pub use hinf::riccati::{HinfRiccatiProblem, QuadraticPerformance};

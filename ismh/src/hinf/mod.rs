@@ -5,6 +5,7 @@
 //! The items of [`storage`] are also re-exported here, so `ismh::hinf::NonlinearHInf`
 //! and `ismh::NonlinearHInf` name the same thing.
 
+pub mod care;
 pub mod eigen;
 pub mod norm;
 pub mod periodic;

@@ -54,7 +54,8 @@
 //! let one = |v: f64| DMatrix::from_element(1, 1, v);
 //! let norm = hinf_norm(&one(-2.0), &one(1.0), &one(1.0), &one(0.0), 1e-10)?;
 //! assert!((norm.value - 0.5).abs() < 1e-12);
-//! assert!(norm.value <= norm.upper_bound && norm.upper_bound <= 0.5 * (1.0 + 2e-10));
+//! assert!(norm.value <= norm.upper_bound);
+//! assert!(norm.upper_bound <= 0.5 * (1.0 + 2e-10) * (1.0 + norm.evaluation_error));
 //! assert_eq!(norm.peak_frequency, 0.0);
 //! # Ok::<(), ismh::Error>(())
 //! ```
@@ -279,6 +280,24 @@ impl StateSpace {
         }
     }
 
+    /// The poles with their error bounds ([`eigen::eigenvalue_error_bound`] on the
+    /// balanced A): the system is *certifiably* stable when Re λ + bound < 0 for every
+    /// pole, the stability margin of the Riccati certificates (docs/method.md §11).
+    ///
+    /// # Errors
+    /// [`NormError::Eigen`].
+    pub fn poles_with_error_bounds(&self) -> Result<Vec<(Complex<f64>, f64)>> {
+        let mut balanced = self.a.clone();
+        if balanced.nrows() > 1 {
+            nalgebra::linalg::balancing::balance_parlett_reinsch(&mut balanced);
+        }
+        Ok(self
+            .poles()?
+            .into_iter()
+            .map(|p| (p, eigen::eigenvalue_error_bound(&balanced, p)))
+            .collect())
+    }
+
     /// G(jω) = C (jωI − A)⁻¹ B + D.
     ///
     /// # Errors
@@ -498,7 +517,7 @@ impl StateSpace {
         let mut h = self.hamiltonian(gamma)?;
         nalgebra::linalg::balancing::balance_parlett_reinsch(&mut h);
         let scale = h.norm().max(f64::MIN_POSITIVE);
-        let backward = 10.0 * h.nrows() as f64 * f64::EPSILON * scale;
+        let backward = eigen::backward_error(&h);
         let mut out = Vec::new();
         for l in eigen::eigenvalues(&h, "the Hamiltonian matrix (10.2)").map_err(NormError::from)? {
             if l.im < 0.0 {
@@ -508,10 +527,7 @@ impl StateSpace {
             let radius = if re <= 1e-10 * l.norm() + backward {
                 re.max(backward)
             } else if re <= 1e-2 * l.norm() + 10.0 * f64::EPSILON.sqrt() * scale {
-                // First-order error, capped by the √(backward error · ‖H‖) a (nearly)
-                // defective eigenvalue can move.
-                let error = (2.0 * backward * eigen::eigenvalue_condition(&h, l))
-                    .min(2.0 * (backward * scale).sqrt());
+                let error = eigen::eigenvalue_error_bound(&h, l);
                 if re > error {
                     continue;
                 }

@@ -53,9 +53,8 @@ use nalgebra::{DMatrix, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::hinf::riccati::{
-    lyapunov_operator, HinfRiccatiProblem, HinfRiccatiSolution, RiccatiFailure, MAX_KRONECKER_DIM,
-};
+use crate::hinf::care::{lyapunov_operator, MAX_KRONECKER_DIM};
+use crate::hinf::riccati::{HinfRiccatiProblem, HinfRiccatiSolution, RiccatiFailure};
 use crate::hinf::storage::{QuadraticStorage, StorageFunction};
 use crate::scalar::{lit, to_f64, Scalar};
 
@@ -176,69 +175,76 @@ impl<T: Scalar, const N: usize> StorageFunction<T, N> for HarmonicQuadraticStora
     }
 }
 
-/// The periodic H∞ design problem of the module docs.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PeriodicHinfProblem<const N: usize, const M: usize, const P: usize> {
+/// The periodic H∞ design problem of the module docs (docs/method.md §14), of any size.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PeriodicHinfProblem {
     /// The problem of the mean system A0 (with B, g1 and the weights).
-    pub nominal: HinfRiccatiProblem<N, M, P>,
-    /// As: A(t) = A0 + sin(ωt) As + cos(ωt) Ac.
-    pub a_sin: SMatrix<f64, N, N>,
-    /// Ac.
-    pub a_cos: SMatrix<f64, N, N>,
+    pub nominal: HinfRiccatiProblem,
+    /// As (n × n): A(t) = A0 + sin(ωt) As + cos(ωt) Ac.
+    pub a_sin: DMatrix<f64>,
+    /// Ac (n × n).
+    pub a_cos: DMatrix<f64>,
     /// ω > 0.
     pub omega: f64,
 }
 
 /// The first-order periodic solution X(t) = X0 + sin(ωt) S + cos(ωt) C.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PeriodicHinfSolution<const N: usize, const M: usize, const P: usize> {
-    /// The ARE solution of the mean system.
-    pub nominal: HinfRiccatiSolution<N, M, P>,
-    /// S.
-    pub x_sin: SMatrix<f64, N, N>,
-    /// C.
-    pub x_cos: SMatrix<f64, N, N>,
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PeriodicHinfSolution {
+    /// The certified ARE solution of the mean system.
+    pub nominal: HinfRiccatiSolution,
+    /// S (n × n).
+    pub x_sin: DMatrix<f64>,
+    /// C (n × n).
+    pub x_cos: DMatrix<f64>,
     /// ω.
     pub omega: f64,
 }
 
-impl<const N: usize, const M: usize, const P: usize> PeriodicHinfProblem<N, M, P> {
+impl PeriodicHinfProblem {
     /// A(t).
-    pub fn a_at(&self, t: f64) -> SMatrix<f64, N, N> {
+    pub fn a_at(&self, t: f64) -> DMatrix<f64> {
         let (s, c) = (self.omega * t).sin_cos();
-        self.nominal.a + self.a_sin * s + self.a_cos * c
+        &self.nominal.a + &self.a_sin * s + &self.a_cos * c
     }
 
     /// Solves the Riccati differential equation to first order in (As, Ac) (module docs).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for ω not finite and > 0, or a non-finite As/Ac;
-    /// the errors of [`HinfRiccatiProblem::solve`] for the mean system;
-    /// [`Error::Config`] when N > [`MAX_KRONECKER_DIM`] or X(t) is not positive definite
-    /// over the period (the variation is too large for the first-order design: reduce it
-    /// or raise γ).
-    pub fn solve_first_order(&self, gamma: f64) -> Result<PeriodicHinfSolution<N, M, P>> {
+    /// [`Error::DimensionMismatch`] for As/Ac not n × n; the errors of
+    /// [`HinfRiccatiProblem::solve`] for the mean system; [`Error::Config`] when
+    /// n > [`MAX_KRONECKER_DIM`] or X(t) is not positive definite over the period (the
+    /// variation is too large for the first-order design: reduce it or raise γ).
+    pub fn solve_first_order(&self, gamma: f64) -> Result<PeriodicHinfSolution> {
         crate::error::require_positive("periodic.omega", self.omega)?;
+        let n = self.nominal.a.nrows();
         for (name, m) in [
             ("periodic.a_sin", &self.a_sin),
             ("periodic.a_cos", &self.a_cos),
         ] {
+            if m.shape() != (n, n) {
+                return Err(Error::DimensionMismatch {
+                    what: format!("entries of {name} (n × n)"),
+                    expected: n * n,
+                    found: m.len(),
+                });
+            }
             if let Some(v) = m.iter().find(|v| !v.is_finite()) {
                 return Err(Error::invalid(name, *v, "finite"));
             }
         }
-        if N > MAX_KRONECKER_DIM {
+        if n > MAX_KRONECKER_DIM {
             return Err(Error::Config(format!(
-                "periodic H∞ design: N = {N} states exceed the Kronecker limit \
+                "periodic H∞ design: n = {n} states exceed the Kronecker limit \
                  {MAX_KRONECKER_DIM}"
             )));
         }
         let nominal = self.nominal.solve(gamma)?;
-        let x0 = nominal.x;
-        let g = self.nominal.quadratic_term(gamma);
-        let acl = self.nominal.a - g * x0;
-        let n2 = N * N;
-        let l = lyapunov_operator(&DMatrix::from_column_slice(N, N, acl.as_slice()));
+        let x0 = &nominal.x;
+        let acl = &self.nominal.a - self.nominal.quadratic_term(gamma) * x0;
+        let n2 = n * n;
+        let l = lyapunov_operator(&acl);
         let mut big = DMatrix::<f64>::zeros(2 * n2, 2 * n2);
         big.view_mut((0, 0), (n2, n2)).copy_from(&l);
         big.view_mut((n2, n2), (n2, n2)).copy_from(&l);
@@ -246,8 +252,8 @@ impl<const N: usize, const M: usize, const P: usize> PeriodicHinfProblem<N, M, P
             big[(i, n2 + i)] = -self.omega;
             big[(n2 + i, i)] = self.omega;
         }
-        let ns = self.a_sin.transpose() * x0 + x0 * self.a_sin;
-        let nc = self.a_cos.transpose() * x0 + x0 * self.a_cos;
+        let ns = self.a_sin.transpose() * x0 + x0 * &self.a_sin;
+        let nc = self.a_cos.transpose() * x0 + x0 * &self.a_cos;
         let mut rhs = DMatrix::<f64>::zeros(2 * n2, 1);
         for k in 0..n2 {
             rhs[k] = -ns.as_slice()[k];
@@ -256,18 +262,17 @@ impl<const N: usize, const M: usize, const P: usize> PeriodicHinfProblem<N, M, P
         let sol = big.lu().solve(&rhs).ok_or_else(|| {
             Error::from(RiccatiFailure::Numerical {
                 gamma,
-                detail: "the harmonic-balance system is singular".into(),
+                what: "the harmonic-balance system is singular".into(),
             })
         })?;
-        let s = SMatrix::<f64, N, N>::from_column_slice(&sol.as_slice()[..n2]);
-        let c = SMatrix::<f64, N, N>::from_column_slice(&sol.as_slice()[n2..]);
+        let half_sum = |m: DMatrix<f64>| (&m + m.transpose()) * 0.5;
         let solution = PeriodicHinfSolution {
+            x_sin: half_sum(DMatrix::from_column_slice(n, n, &sol.as_slice()[..n2])),
+            x_cos: half_sum(DMatrix::from_column_slice(n, n, &sol.as_slice()[n2..])),
             nominal,
-            x_sin: (s + s.transpose()) * 0.5,
-            x_cos: (c + c.transpose()) * 0.5,
             omega: self.omega,
         };
-        let lmin = solution.storage()?.min_eigenvalue_over_period(256)?;
+        let lmin = solution.min_eigenvalue_over_period(256);
         if !greater(lmin, 0.0) {
             return Err(Error::Config(format!(
                 "periodic H∞ design: X(t) is not positive definite over the period \
@@ -280,31 +285,62 @@ impl<const N: usize, const M: usize, const P: usize> PeriodicHinfProblem<N, M, P
 
     /// The Riccati differential-equation residual Ẋ + A(t)ᵀX + XA(t) − XGX + Q of a
     /// periodic solution at t: H(x,t) = xᵀ(this)x for V = xᵀX(t)x.
-    pub fn residual_matrix(
-        &self,
-        solution: &PeriodicHinfSolution<N, M, P>,
-        t: f64,
-    ) -> SMatrix<f64, N, N> {
+    pub fn residual_matrix(&self, solution: &PeriodicHinfSolution, t: f64) -> DMatrix<f64> {
         let (s, c) = (self.omega * t).sin_cos();
-        let x = solution.nominal.x + solution.x_sin * s + solution.x_cos * c;
-        let xdot = (solution.x_sin * c - solution.x_cos * s) * self.omega;
+        let x = solution.matrix(t);
+        let xdot = (&solution.x_sin * c - &solution.x_cos * s) * self.omega;
         let a = self.a_at(t);
         let g = self.nominal.quadratic_term(solution.nominal.gamma);
-        let q = self.nominal.output_weight + self.nominal.penalty;
-        xdot + a.transpose() * x + x * a - x * g * x + q
+        xdot + a.transpose() * &x + &x * a - &x * g * &x + self.nominal.state_weight()
     }
 }
 
-impl<const N: usize, const M: usize, const P: usize> PeriodicHinfSolution<N, M, P> {
+impl PeriodicHinfSolution {
+    /// X(t) = X0 + sin(ωt) S + cos(ωt) C.
+    pub fn matrix(&self, t: f64) -> DMatrix<f64> {
+        let (s, c) = (self.omega * t).sin_cos();
+        &self.nominal.x + &self.x_sin * s + &self.x_cos * c
+    }
+
+    /// min over `samples` phases in one period of λ_min(X(t)) (NaN if an eigenvalue
+    /// iteration fails).
+    pub fn min_eigenvalue_over_period(&self, samples: usize) -> f64 {
+        let samples = samples.max(1);
+        (0..samples)
+            .map(|k| {
+                let t = 2.0 * core::f64::consts::PI * k as f64 / (samples as f64 * self.omega);
+                nalgebra::SymmetricEigen::try_new(self.matrix(t), f64::EPSILON, 10_000)
+                    .map_or(f64::NAN, |e| e.eigenvalues.min())
+            })
+            .fold(f64::INFINITY, |m, v| {
+                if v.is_nan() || m.is_nan() {
+                    f64::NAN
+                } else {
+                    m.min(v)
+                }
+            })
+    }
+
     /// The storage V = xᵀX(t)x as a [`HarmonicQuadraticStorage`] (P(t) = 2X(t)).
     ///
     /// # Errors
-    /// Only for non-finite coefficients.
-    pub fn storage(&self) -> Result<HarmonicQuadraticStorage<f64, N>> {
+    /// [`Error::DimensionMismatch`] when N is not the number of states; non-finite
+    /// coefficients.
+    pub fn storage<const N: usize>(&self) -> Result<HarmonicQuadraticStorage<f64, N>> {
+        let fixed = |m: &DMatrix<f64>| -> Result<SMatrix<f64, N, N>> {
+            if m.shape() != (N, N) {
+                return Err(Error::DimensionMismatch {
+                    what: "states of the periodic Riccati solution".into(),
+                    expected: N,
+                    found: m.nrows(),
+                });
+            }
+            Ok(SMatrix::from_fn(|i, j| m[(i, j)]))
+        };
         HarmonicQuadraticStorage::new(
-            self.nominal.x * 2.0,
-            self.x_sin * 2.0,
-            self.x_cos * 2.0,
+            fixed(&self.nominal.x)? * 2.0,
+            fixed(&self.x_sin)? * 2.0,
+            fixed(&self.x_cos)? * 2.0,
             self.omega,
         )
     }
@@ -360,18 +396,18 @@ mod tests {
         // c = 2ω x0 ε/(4λ² + ω²).
         let (a0, gamma, omega) = (0.5, 3.0, 2.0);
         let residual_at = |eps: f64| -> (f64, f64, f64) {
-            let nominal = HinfRiccatiProblem::new(
-                Matrix1::new(a0),
-                Matrix1::new(1.0),
-                Matrix1::new(1.0),
-                Matrix1::new(1.0),
-                Matrix1::new(0.1),
+            let nominal = HinfRiccatiProblem::from_fixed(
+                &Matrix1::new(a0),
+                &Matrix1::new(1.0),
+                &Matrix1::new(1.0),
+                &Matrix1::new(1.0),
+                &Matrix1::new(0.1),
             )
             .unwrap();
             let problem = PeriodicHinfProblem {
                 nominal,
-                a_sin: Matrix1::new(eps),
-                a_cos: Matrix1::new(0.0),
+                a_sin: DMatrix::from_element(1, 1, eps),
+                a_cos: DMatrix::from_element(1, 1, 0.0),
                 omega,
             };
             let sol = problem.solve_first_order(gamma).unwrap();

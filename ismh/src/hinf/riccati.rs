@@ -1,113 +1,106 @@
-//! Generic H∞ design from a linearisation: the H∞ algebraic Riccati equation, solved for
-//! a quadratic storage function that [`NonlinearHInf`] and
-//! [`verify_hji`](crate::hinf::verify::verify_hji) use directly.
+//! Generic H∞ design from a linearisation (docs/method.md §11): the H∞ algebraic Riccati
+//! equation, solved for a quadratic storage function that [`NonlinearHInf`] and
+//! [`verify_hji`](crate::hinf::verify::verify_hji) use directly, and certified a
+//! posteriori by the H∞ norm of the loop it closes ([`crate::hinf::norm`], §10).
 //!
-//! ## From the HJI of spec §3 \[19\] to the Riccati equation
+//! ## From the HJI of §3 \[19\] to the Riccati equation
 //!
 //! For the linear reduced system ẋ = A x + B u0 + g1 w_u, ‖h1‖² = xᵀ CᵀC x,
 //! F(x) = xᵀ F x and the quadratic storage V = xᵀ X x = ½ xᵀ P x with **P = 2X**:
 //! ∇ₓV = P x, α1 = g1ᵀPx/(2γ²), α2 = −½BᵀPx, and the residual \[19\] is
 //!
 //! ```text
-//! H(x) = xᵀ [ ½(PA + AᵀP) + P g1g1ᵀ P/(4γ²) − P BBᵀ P/4 + CᵀC + F ] x
-//!      = xᵀ [ AᵀX + XA + X (g1g1ᵀ/γ² − BBᵀ) X + CᵀC + F ] x          (P = 2X)
+//! H(x) = xᵀ [ AᵀX + XA + X (g1g1ᵀ/γ² − BBᵀ) X + CᵀC + F ] x          (11.1)
 //! ```
 //!
-//! so H ≡ 0 exactly when X solves the H∞ algebraic Riccati equation
+//! so H ≡ 0 exactly when X solves the H∞ algebraic Riccati equation (11.2)
+//! AᵀX + XA − XGX + Q = 0 with G = BBᵀ − g1g1ᵀ/γ², Q = CᵀC + F, and the feedback is
+//! u0 = α2 = −BᵀX x, the worst disturbance α1 = g1ᵀX x/γ² (11.3). This is the CARE
+//! (11.10) of [`crate::hinf::care`] with inputs [B g1] and R = diag(I, −γ²I)
+//! ([`HinfRiccatiProblem::care`]); it is solved by the same sign-function solver.
+//! Designing with the penalty F + δI and certifying with F leaves the strict margin
+//! H = −δ‖x‖² on the linearisation, which is what absorbs the nonlinear terms on a
+//! neighbourhood of the operating point — [`verify_hji`](crate::hinf::verify::verify_hji)
+//! and [`crate::hinf::region`] then tell how large it is. γ = ∞ gives the LQR equation.
 //!
-//! ```text
-//! AᵀX + XA + X (g1g1ᵀ/γ² − BBᵀ) X + CᵀC + F = 0                                   (ARE)
-//! ```
+//! ## When a level is feasible
 //!
-//! and the feedback is u0 = α2 = −BᵀX x, the worst disturbance α1 = g1ᵀX x/γ². The
-//! solver returns P = 2X as a [`QuadraticStorage`] (which stores V = ½xᵀPx), so
-//! V = xᵀXx. Designing with the penalty F + δI and certifying with F leaves the strict
-//! margin H = −δ‖x‖² on the linearisation, which is what absorbs the nonlinear terms on
-//! a neighbourhood of the operating point — [`verify_hji`](crate::hinf::verify::verify_hji)
-//! and [`crate::hinf::region`] then tell how large it is. γ = ∞ gives the LQR equation
-//! (weights CᵀC + F and Iᵤ).
+//! [`HinfRiccatiProblem::classify`] reports γ feasible only when the design it returns
+//! *achieves* it, checked on the loop itself rather than inferred from the equation:
 //!
-//! ## Method: the matrix sign function
+//! 1. the stabilising X of (11.2) exists (no imaginary-axis Hamiltonian eigenvalue, a
+//!    graph over x) with relative residual ≤ 10⁻⁶, and X ≻ 0 (λ_min > 10⁻¹³ λ_max);
+//! 2. the loop A + BK, K = −BᵀX, is stable **with margin**: every pole λ has
+//!    Re λ + e(λ) < 0, e(λ) its eigenvalue error bound
+//!    ([`StateSpace::poles_with_error_bounds`]);
+//! 3. T_zw of ẋ = (A + BK)x + g1 w, z = (Q^½x, Kx) has ‖T_zw‖∞ ≤ γ **proved** by the
+//!    norm's upper bound at relative tolerance [`CERTIFICATE_NORM_TOL`] (the HJI gives
+//!    ‖T_zw‖∞ < γ for every γ > γ*; z with Q^½ includes F, which is stronger than §3).
 //!
-//! With G = BBᵀ − g1g1ᵀ/γ² (symmetric, indefinite in general) and Q = CᵀC + F, the
-//! stabilising solution spans the stable invariant subspace of the Hamiltonian
+//! Otherwise a [`RiccatiFailure`] says which step failed. Steps 2 and 3 fail only for
+//! borderline levels (within the numerics' resolution above γ*, where the equation is
+//! ill-conditioned): [`RiccatiFailure::is_borderline`]. Since every accepted level is
+//! achieved by its own design, and γ* = inf{γ : some stabilising K achieves ‖T‖∞ < γ},
+//! no level below γ* is ever accepted; acceptance is monotone in γ up to the width of the
+//! borderline band.
 //!
-//! ```text
-//! H = [  A   −G  ]
-//!     [ −Q   −Aᵀ ]          stable subspace = range [I; X],  A − G X Hurwitz
-//! ```
+//! ## γ*
 //!
-//! nalgebra has a real Schur form but no eigenvalue reordering, so the Schur-vector
-//! method of Laub is not available. Newton–Kleinman needs a stabilising start and, with
-//! the indefinite G of H∞, is neither monotone nor guaranteed to converge. The matrix
-//! sign function Z = sign(H) needs neither: the Newton iteration
-//! Z ← ½(cZ + (cZ)⁻¹) with Byers' determinant scaling c = |det Z|^{−1/2n} converges
-//! globally and quadratically whenever H has no eigenvalue on the imaginary axis (and
-//! does not converge when it has), it is backward stable enough for small dense
-//! problems, and (Z + I)[I; X] = 0 gives X from the overdetermined system
-//! [Z12; Z22 + I] X = −[Z11 + I; Z21] (Roberts 1971, Byers 1987), solved by QR. Two
-//! Newton steps on the ARE (each a Lyapunov equation, solved by Kronecker products for
-//! N ≤ 30) then polish X to the rounding level.
+//! [`HinfRiccatiProblem::optimal_gamma`] needs no bracket from the caller: the LQR design
+//! (γ = ∞) and, when A is Hurwitz, the open loop (K = 0) are stabilising designs, so
+//! their certified norms bound γ* from above; from there it doubles until a level is
+//! certified, halves until one is refused, and bisects geometrically. Every end it
+//! returns was tested; a refused point (borderline or not) is an infeasible end with
+//! its reason, never an abort. The result: feasible/infeasible ≤ 1 + rel_tol with the
+//! feasible end's design, so γ* ≤ feasible ≤ γ*(1 + rel_tol) unless the infeasible end
+//! was a borderline refusal above γ*.
 //!
-//! ## When γ is too small
-//!
-//! Below the optimal level γ* the design fails in one of three ways, reported as a
-//! [`RiccatiFailure`] and as an [`Error::InvalidParameter`] on `hinf.gamma`:
-//!
-//! * [`RiccatiFailure::ImaginaryAxisEigenvalues`] — the Hamiltonian has eigenvalues on
-//!   the imaginary axis (the sign iteration does not converge, or the closed loop is not
-//!   strictly stable): no stabilising solution exists;
-//! * [`RiccatiFailure::Unbounded`] — the stable subspace is not a graph over x
-//!   ([Z12; Z22 + I] is singular): the stabilising solution has escaped to infinity;
-//! * [`RiccatiFailure::NotPositiveDefinite`] — a stabilising X exists but is not
-//!   positive definite, so xᵀXx is no storage function.
-//!
-//! Within a relative ~1e-8 of γ* the problem is too ill-conditioned for floating point
-//! and may be reported infeasible although γ > γ*; [`HinfRiccatiProblem::optimal_gamma`]
-//! brackets γ* to that accuracy.
-//!
-//! For the scalar problem ẋ = a x + b u + g w, q = c² + f these happen exactly as the
-//! closed form predicts: X = (a + √(a² + (b² − g²/γ²) q))/(b² − g²/γ²); for a < 0,
-//! γ* = g/√(b² + a²/q) with imaginary-axis eigenvalues below it; for a > 0, γ* = g/b,
-//! X → ∞ as γ ↓ γ* and X < 0 below it. The tests check both.
+//! For the scalar problem ẋ = a x + b u + g w, q = c² + f (11.9):
+//! X = (a + √(a² + (b² − g²/γ²) q))/(b² − g²/γ²); for a < 0, γ* = g/√(b² + a²/q) with
+//! imaginary-axis eigenvalues below it; for a > 0, γ* = g/b, X → ∞ as γ ↓ γ* and X < 0
+//! below it. The tests check both.
 //!
 //! # Example
 //! ```
 //! use ismh::hinf::riccati::HinfRiccatiProblem;
-//! use nalgebra::{Matrix1, Matrix2, Vector2};
+//! use nalgebra::{Matrix2, Vector2};
 //!
 //! // Double integrator, LQR limit γ = ∞ with CᵀC + F = I: X = [[√3, 1], [1, √3]].
-//! let problem = HinfRiccatiProblem::new(
-//!     Matrix2::new(0.0, 1.0, 0.0, 0.0), Vector2::new(0.0, 1.0), Vector2::new(1.0, 0.0),
-//!     Matrix2::identity(), Matrix2::zeros())?;
+//! let problem = HinfRiccatiProblem::from_fixed(
+//!     &Matrix2::new(0.0, 1.0, 0.0, 0.0), &Vector2::new(0.0, 1.0), &Vector2::new(1.0, 0.0),
+//!     &Matrix2::identity(), &Matrix2::zeros())?;
 //! let lqr = problem.solve(f64::INFINITY)?;
 //! let s3 = 3f64.sqrt();
-//! assert!((lqr.x - Matrix2::new(s3, 1.0, 1.0, s3)).amax() < 1e-12);
-//! // A finite γ costs more: X grows; below γ* the design is refused.
-//! let bracket = problem.optimal_gamma(100.0, 1e-6)?;
+//! assert!((lqr.x_fixed::<2>()? - Matrix2::new(s3, 1.0, 1.0, s3)).amax() < 1e-12);
+//! // γ* without a caller's bracket; the feasible end's design achieves its level.
+//! let bracket = problem.optimal_gamma(1e-6)?;
+//! assert!(bracket.design.achieved.upper_bound <= bracket.feasible);
 //! assert!(problem.solve(2.0 * bracket.feasible)?.x[(0, 0)] > s3);
 //! assert!(problem.solve(0.9 * bracket.infeasible).is_err());
-//! let storage = lqr.storage()?; // V = ½ xᵀ (2X) x
-//! assert_eq!(storage.p, lqr.x * 2.0);
-//! # let _ = Matrix1::new(0.0);
+//! let storage = lqr.storage::<2>()?; // V = ½ xᵀ (2X) x
+//! assert_eq!(storage.p, lqr.x_fixed::<2>()? * 2.0);
 //! # Ok::<(), ismh::Error>(())
 //! ```
 
-use core::fmt;
-
-use nalgebra::{DMatrix, SMatrix, SVector};
+use nalgebra::{Complex, DMatrix, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
 
+use crate::condition::NumericalCheck;
 use crate::error::{Error, Result};
+use crate::hinf::care::{self, Care, CareError};
+use crate::hinf::norm::{dense, HinfNorm, StateSpace};
 use crate::hinf::storage::{NonlinearHInf, PerformanceOutput, QuadraticStorage};
 use crate::model::linearize::Linearization;
 use crate::scalar::Scalar;
 
-/// Largest state dimension for the Kronecker-product Lyapunov solves (polishing and the
-/// periodic design): N² unknowns.
-pub const MAX_KRONECKER_DIM: usize = 30;
+pub use crate::hinf::care::{solve_lyapunov, MAX_KRONECKER_DIM};
 
-const MAX_SIGN_ITERATIONS: usize = 100;
+/// Relative tolerance of the a posteriori ‖T_zw‖∞ that certifies a design (module docs).
+pub const CERTIFICATE_NORM_TOL: f64 = 1e-10;
+
+/// Most designs one [`HinfRiccatiProblem::optimal_gamma`] solves.
+const MAX_GAMMA_SOLVES: usize = 400;
 
 /// ‖h1‖² = xᵀ W x and F(x) = xᵀ F x with symmetric weights: the performance data of a
 /// Riccati design, for the HJI residual and [`verify_hji`](crate::hinf::verify::verify_hji).
@@ -115,7 +108,7 @@ const MAX_SIGN_ITERATIONS: usize = 100;
 pub struct QuadraticPerformance<T: Scalar, const N: usize> {
     /// W = CᵀC (h1 = C x).
     pub output_weight: SMatrix<T, N, N>,
-    /// F (positive definite for the stability part of spec §3).
+    /// F (positive definite for the stability part of §3).
     pub penalty: SMatrix<T, N, N>,
 }
 
@@ -130,67 +123,160 @@ impl<T: Scalar, const N: usize> PerformanceOutput<T, N> for QuadraticPerformance
     }
 }
 
-/// The H∞ state-feedback design problem of the module docs, in f64:
-/// ẋ = A x + B u0 + g1 w_u, ‖h1‖² = xᵀ(CᵀC)x, F(x) = xᵀFx.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct HinfRiccatiProblem<const N: usize, const M: usize, const P: usize> {
-    /// A.
-    pub a: SMatrix<f64, N, N>,
-    /// B (control channel).
-    pub b: SMatrix<f64, N, M>,
-    /// g1 (unmatched channel on the sliding manifold, spec \[14\]–\[15\]).
-    pub g1: SMatrix<f64, N, P>,
-    /// CᵀC: symmetric positive semidefinite.
-    pub output_weight: SMatrix<f64, N, N>,
-    /// F: symmetric positive semidefinite (definite for a strict storage).
-    pub penalty: SMatrix<f64, N, N>,
+/// The H∞ state-feedback design problem of the module docs (docs/method.md §11):
+/// ẋ = A x + B u0 + g1 w_u, ‖h1‖² = xᵀ(CᵀC)x, F(x) = xᵀFx, of any size (the sizes are
+/// those of the matrices; [`HinfRiccatiProblem::from_fixed`] takes fixed-size ones).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HinfRiccatiProblem {
+    /// A (n × n).
+    pub a: DMatrix<f64>,
+    /// B (n × m), the control channel.
+    pub b: DMatrix<f64>,
+    /// g1 (n × p), the unmatched channel on the sliding manifold (§2, \[14\]–\[15\]).
+    pub g1: DMatrix<f64>,
+    /// CᵀC (n × n): symmetric positive semidefinite.
+    pub output_weight: DMatrix<f64>,
+    /// F (n × n): symmetric positive semidefinite (definite for a strict storage).
+    pub penalty: DMatrix<f64>,
 }
 
-/// The solution of the H∞ ARE at one γ.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct HinfRiccatiSolution<const N: usize, const M: usize, const P: usize> {
+/// The certified solution of the H∞ ARE at one γ (module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HinfRiccatiSolution {
     /// The attenuation level γ (∞ for LQR).
     pub gamma: f64,
-    /// X of the ARE: V = xᵀXx, P = 2X.
-    pub x: SMatrix<f64, N, N>,
-    /// u0 = K x with K = −BᵀX (= α2).
-    pub feedback_gain: SMatrix<f64, M, N>,
-    /// w* = L x with L = g1ᵀX/γ² (= α1; zero for γ = ∞).
-    pub worst_case_gain: SMatrix<f64, P, N>,
+    /// X of the ARE (n × n): V = xᵀXx, P = 2X.
+    pub x: DMatrix<f64>,
+    /// u0 = K x with K = −BᵀX (= α2), m × n.
+    pub feedback_gain: DMatrix<f64>,
+    /// w* = L x with L = g1ᵀX/γ² (= α1; zero for γ = ∞), p × n.
+    pub worst_case_gain: DMatrix<f64>,
     /// ‖AᵀX + XA − XGX + Q‖_F / (‖AᵀX‖_F + ‖XA‖_F + ‖XGX‖_F + ‖Q‖_F).
     pub residual: f64,
-    /// max Re λ(A − GX) (< 0: stabilising).
+    /// The denominator of `residual`: the scale of the terms of (11.2).
+    pub residual_scale: f64,
+    /// The relative condition estimate κ of X (11.11) (NaN above
+    /// [`MAX_KRONECKER_DIM`] states).
+    pub condition: f64,
+    /// max Re λ(A − GX) (< 0: stabilising for the worst disturbance too).
     pub closed_loop_abscissa: f64,
+    /// max over the poles of A + BK of Re λ + (its error bound): < 0, the stability
+    /// margin of the certificate.
+    pub certified_abscissa: f64,
     /// λ_min(X) (> 0).
     pub min_eigenvalue: f64,
+    /// ‖T_zw‖∞ of the loop A + BK, z = (Q^½x, Kx): upper_bound ≤ γ.
+    pub achieved: HinfNorm,
     /// Sign-function iterations used.
     pub sign_iterations: usize,
-    /// Newton polishing steps used.
+    /// Newton steps used.
     pub newton_steps: usize,
 }
 
-impl<const N: usize, const M: usize, const P: usize> HinfRiccatiSolution<N, M, P> {
+impl HinfRiccatiSolution {
+    /// The number of states n.
+    pub fn states(&self) -> usize {
+        self.x.nrows()
+    }
+
+    /// X as a fixed-size matrix.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] when N is not the number of states.
+    pub fn x_fixed<const N: usize>(&self) -> Result<SMatrix<f64, N, N>> {
+        if self.states() != N {
+            return Err(Error::DimensionMismatch {
+                what: "states of the Riccati solution".into(),
+                expected: N,
+                found: self.states(),
+            });
+        }
+        Ok(SMatrix::from_fn(|i, j| self.x[(i, j)]))
+    }
+
     /// The storage V = xᵀXx as a [`QuadraticStorage`] (which stores V = ½xᵀPx: P = 2X).
     ///
     /// # Errors
-    /// Only if X is not symmetric or finite (never for a returned solution).
-    pub fn storage(&self) -> Result<QuadraticStorage<f64, N>> {
-        QuadraticStorage::new(self.x * 2.0)
+    /// As [`HinfRiccatiSolution::x_fixed`].
+    pub fn storage<const N: usize>(&self) -> Result<QuadraticStorage<f64, N>> {
+        QuadraticStorage::new(self.x_fixed::<N>()? * 2.0)
     }
 
-    /// The nonlinear H∞ feedback u0 = −½Bᵀ∇V of spec \[20\] with this storage and γ.
+    /// The nonlinear H∞ feedback u0 = −½Bᵀ∇V of §3 \[20\] with this storage and γ.
     ///
     /// # Errors
-    /// γ = ∞ (LQR) has no H∞ level: [`Error::InvalidParameter`].
-    pub fn controller(&self) -> Result<NonlinearHInf<f64, QuadraticStorage<f64, N>>> {
-        NonlinearHInf::new(self.storage()?, self.gamma)
+    /// As [`HinfRiccatiSolution::x_fixed`]; γ = ∞ (LQR) has no H∞ level:
+    /// [`Error::InvalidParameter`].
+    pub fn controller<const N: usize>(
+        &self,
+    ) -> Result<NonlinearHInf<f64, QuadraticStorage<f64, N>>> {
+        NonlinearHInf::new(self.storage::<N>()?, self.gamma)
+    }
+
+    /// The estimated relative error of X, κ · max(residual, ε) (11.11).
+    pub fn relative_error(&self) -> f64 {
+        care::relative_error(self.condition, self.residual)
+    }
+
+    /// (γ − the certified ‖T_zw‖∞)/γ: how far inside its level the design is (+∞ for
+    /// LQR).
+    pub fn certified_margin(&self) -> f64 {
+        if self.gamma.is_finite() {
+            (self.gamma - self.achieved.upper_bound) / self.gamma
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// The certificate's margins next to what the numerics resolve (docs/method.md §11):
+    /// `hinf_level`, (γ − ‖T_zw‖∞)/γ against the relative accuracy of X and of the norm;
+    /// with `hji_margin` = δ (a design with penalty F + δI), `hji_margin`, δ against the
+    /// absolute accuracy 10·max(residual, ε)·residual_scale of the HJI matrix −δI.
+    pub fn numerics(&self, hji_margin: Option<f64>) -> Vec<NumericalCheck> {
+        let norm_accuracy = self.achieved.relative_gap() + self.achieved.evaluation_error;
+        let mut out = vec![NumericalCheck {
+            id: "hinf_level".into(),
+            statement: format!(
+                "(γ − ‖T_zw‖∞)/γ at γ = {} exceeds the relative accuracy of X and of \
+                 ‖T_zw‖∞ (docs/method.md §11)",
+                self.gamma
+            ),
+            margin: self.certified_margin(),
+            resolution: self.relative_error().max(norm_accuracy),
+            residual: self.residual,
+            condition: self.condition,
+        }];
+        if let Some(delta) = hji_margin {
+            out.push(NumericalCheck {
+                id: "hji_margin".into(),
+                statement: "the designed HJI margin δ (H = −δ‖x‖² on the linearisation) \
+                            exceeds the absolute accuracy of the Riccati residual \
+                            (docs/method.md §11)"
+                    .into(),
+                margin: delta,
+                resolution: 10.0 * self.residual.max(f64::EPSILON) * self.residual_scale,
+                residual: self.residual,
+                condition: self.condition,
+            });
+        }
+        out
     }
 }
 
-/// Why the H∞ Riccati design failed at a given γ (module docs).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// Why a level γ is not (certifiably) feasible (module docs), as data.
+#[derive(Clone, Debug, PartialEq, Error, Serialize, Deserialize)]
 pub enum RiccatiFailure {
+    /// γ is not > 0.
+    #[error("γ = {gamma} is not a level (it must be > 0, or +∞ for LQR)")]
+    InvalidLevel {
+        /// The level tried.
+        gamma: f64,
+    },
     /// The Hamiltonian has eigenvalues on (numerically at) the imaginary axis.
+    #[error(
+        "the Hamiltonian matrix has eigenvalues on the imaginary axis (closest: {re:.3e} \
+         {im:+.3e}j), so no stabilising Riccati solution exists"
+    )]
     ImaginaryAxisEigenvalues {
         /// The level tried.
         gamma: f64,
@@ -200,6 +286,11 @@ pub enum RiccatiFailure {
         im: f64,
     },
     /// The stable subspace is not a graph over x: X is unbounded.
+    #[error(
+        "the stable invariant subspace of the Hamiltonian is not a graph over x (reciprocal \
+         condition {rcond:.1e}): the Riccati solution has escaped to infinity (γ at or \
+         below γ*, or (A, B) not stabilisable)"
+    )]
     Unbounded {
         /// The level tried.
         gamma: f64,
@@ -207,118 +298,168 @@ pub enum RiccatiFailure {
         rcond: f64,
     },
     /// The stabilising X exists but is not positive definite.
+    #[error(
+        "the stabilising Riccati solution is not positive definite (smallest eigenvalue \
+         {min_eigenvalue:.3e}), so xᵀXx is no storage function"
+    )]
     NotPositiveDefinite {
         /// The level tried.
         gamma: f64,
         /// λ_min(X) ≤ 0.
         min_eigenvalue: f64,
     },
-    /// A numerical failure unrelated to γ (non-finite data, iteration limit).
+    /// The computed X does not satisfy (11.2) to 10⁻⁶ (borderline).
+    #[error(
+        "the Riccati solution is inaccurate (relative residual {residual:.1e}): the equation \
+         is too ill-conditioned at this level, just above or below γ*"
+    )]
+    Inaccurate {
+        /// The level tried.
+        gamma: f64,
+        /// The relative residual.
+        residual: f64,
+    },
+    /// A pole of A + BK is not certifiably in the open left half-plane (borderline).
+    #[error(
+        "the closed loop A + BK has the pole {re:.3e} {im:+.3e}j, within its error bound \
+         {bound:.1e} of the imaginary axis: stability is not certified"
+    )]
+    NotStable {
+        /// The level tried.
+        gamma: f64,
+        /// Real part of the pole.
+        re: f64,
+        /// Its imaginary part.
+        im: f64,
+        /// Its eigenvalue error bound.
+        bound: f64,
+    },
+    /// The design's ‖T_zw‖∞ is not proved ≤ γ (borderline).
+    #[error(
+        "the design's closed loop has ‖T_zw‖∞ ≤ {achieved} (certified upper bound), not ≤ γ: \
+         the level is not achieved by its own design"
+    )]
+    NotAchieved {
+        /// The level tried.
+        gamma: f64,
+        /// The certified upper bound of ‖T_zw‖∞.
+        achieved: f64,
+    },
+    /// A computation failed on the data, not because of γ (non-finite or extreme data).
+    #[error("{what}")]
     Numerical {
         /// The level tried.
         gamma: f64,
         /// What failed.
-        detail: String,
+        what: String,
     },
 }
 
 impl RiccatiFailure {
-    /// `true` for the three failures that mean γ < γ* (not [`RiccatiFailure::Numerical`]).
+    /// `true` for the failures that mean γ is not achievable here (all but
+    /// [`RiccatiFailure::Numerical`] and [`RiccatiFailure::InvalidLevel`]).
     pub fn means_gamma_too_small(&self) -> bool {
-        !matches!(self, RiccatiFailure::Numerical { .. })
+        !matches!(
+            self,
+            RiccatiFailure::Numerical { .. } | RiccatiFailure::InvalidLevel { .. }
+        )
+    }
+
+    /// `true` when the refusal comes from the resolution of the numerics (inaccurate X,
+    /// stability or ‖T_zw‖∞ not certified) rather than from the structure of the
+    /// problem: the level is within the borderline band around γ*.
+    pub fn is_borderline(&self) -> bool {
+        matches!(
+            self,
+            RiccatiFailure::Inaccurate { .. }
+                | RiccatiFailure::NotStable { .. }
+                | RiccatiFailure::NotAchieved { .. }
+        )
     }
 
     /// The level that was tried.
     pub fn gamma(&self) -> f64 {
         match self {
-            RiccatiFailure::ImaginaryAxisEigenvalues { gamma, .. }
+            RiccatiFailure::InvalidLevel { gamma }
+            | RiccatiFailure::ImaginaryAxisEigenvalues { gamma, .. }
             | RiccatiFailure::Unbounded { gamma, .. }
             | RiccatiFailure::NotPositiveDefinite { gamma, .. }
+            | RiccatiFailure::Inaccurate { gamma, .. }
+            | RiccatiFailure::NotStable { gamma, .. }
+            | RiccatiFailure::NotAchieved { gamma, .. }
             | RiccatiFailure::Numerical { gamma, .. } => *gamma,
         }
     }
-}
 
-impl fmt::Display for RiccatiFailure {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            RiccatiFailure::ImaginaryAxisEigenvalues { re, im, .. } => write!(
-                f,
-                "the Hamiltonian matrix has eigenvalues on the imaginary axis (closest: \
-                 {re:.3e} {im:+.3e}j), so no stabilising Riccati solution exists"
-            ),
-            RiccatiFailure::Unbounded { rcond, .. } => write!(
-                f,
-                "the stable invariant subspace of the Hamiltonian is not a graph over x \
-                 (reciprocal condition {rcond:.1e}): the Riccati solution has escaped to \
-                 infinity (γ at or below γ*, or (A, B) not stabilisable)"
-            ),
-            RiccatiFailure::NotPositiveDefinite { min_eigenvalue, .. } => write!(
-                f,
-                "the stabilising Riccati solution is not positive definite (smallest \
-                 eigenvalue {min_eigenvalue:.3e}), so xᵀXx is no storage function"
-            ),
-            RiccatiFailure::Numerical { detail, .. } => write!(f, "{detail}"),
+    fn from_care(gamma: f64, e: CareError) -> Self {
+        match e {
+            CareError::ImaginaryAxisEigenvalues { re, im } => {
+                RiccatiFailure::ImaginaryAxisEigenvalues { gamma, re, im }
+            }
+            CareError::Unbounded { rcond } => RiccatiFailure::Unbounded { gamma, rcond },
+            CareError::Inaccurate { residual } => RiccatiFailure::Inaccurate { gamma, residual },
+            other => RiccatiFailure::Numerical {
+                gamma,
+                what: other.to_string(),
+            },
         }
     }
 }
 
 impl From<RiccatiFailure> for Error {
     fn from(failure: RiccatiFailure) -> Self {
-        if failure.means_gamma_too_small() {
-            Error::invalid(
+        let gamma = failure.gamma();
+        match failure {
+            RiccatiFailure::InvalidLevel { .. } => {
+                Error::invalid("hinf.gamma", gamma, "> 0 (or +∞ for LQR)")
+            }
+            RiccatiFailure::Numerical { .. } => Error::Riccati(failure),
+            f => Error::invalid(
                 "hinf.gamma",
-                failure.gamma(),
+                gamma,
                 format!(
-                    "above the achievable attenuation level γ*: {failure}; raise γ \
-                     (HinfRiccatiProblem::optimal_gamma brackets γ*)"
+                    "above the achievable attenuation level γ*: {f}; raise γ \
+                     (HinfRiccatiProblem::optimal_gamma finds γ*)"
                 ),
-            )
-        } else {
-            Error::Config(format!(
-                "H∞ Riccati design at γ = {}: {failure}",
-                failure.gamma()
-            ))
+            ),
         }
     }
 }
 
-/// γ* bracketed: infeasible < γ* ≤ feasible.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// γ* bracketed by tested levels (module docs): infeasible < γ* ≤ feasible, the
+/// feasible end with its certified design.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GammaBracket {
-    /// The largest level found infeasible.
+    /// The largest level refused; 0 when every level tried down to 10⁻¹² × the first
+    /// certified one was feasible (γ* is then below `feasible`, treated as 0).
     pub infeasible: f64,
-    /// The smallest level found feasible.
+    /// Why `infeasible` was refused (`None` for 0).
+    pub infeasible_reason: Option<RiccatiFailure>,
+    /// The smallest level certified.
     pub feasible: f64,
+    /// The certified design at `feasible`.
+    pub design: HinfRiccatiSolution,
+    /// The level the search started from: the smallest certified ‖T_zw‖∞ of the LQR
+    /// design and (A Hurwitz) of the open loop — an upper bound of γ*.
+    pub start: f64,
     /// Designs solved.
     pub solves: usize,
 }
 
-fn to_dyn<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
-    DMatrix::from_column_slice(R, C, m.as_slice())
-}
-
-fn require_symmetric_psd<const N: usize>(name: &str, m: &SMatrix<f64, N, N>) -> Result<()> {
-    for i in 0..N {
-        for j in 0..N {
-            let v = m[(i, j)];
-            if !v.is_finite() {
-                return Err(Error::invalid(format!("{name}[{i}][{j}]"), v, "finite"));
-            }
-            let scale = v.abs().max(m[(j, i)].abs()).max(1e-300);
-            if (v - m[(j, i)]).abs() > 1e-12 * scale {
-                return Err(Error::invalid(
-                    format!("{name}[{i}][{j}]"),
-                    v,
-                    format!("equal to {name}[{j}][{i}] (the weight must be symmetric)"),
-                ));
-            }
-        }
-    }
-    if N > 0 {
-        let lmin = crate::hinf::verify::symmetric_eigenvalues(m)?[0];
-        let lmax = m.amax();
-        if lmin < -1e-12 * lmax.max(1e-300) {
+fn require_weight(name: &str, m: &DMatrix<f64>) -> Result<()> {
+    care::check_symmetric(name, m).map_err(|e| match e {
+        CareError::NotSymmetric { row, col, .. } => Error::invalid(
+            format!("{name}[{row}][{col}]"),
+            m[(row, col)],
+            format!("equal to {name}[{col}][{row}] (the weight must be symmetric)"),
+        ),
+        other => Error::Care(other),
+    })?;
+    if m.nrows() > 0 {
+        let eig = nalgebra::SymmetricEigen::try_new(m.clone(), f64::EPSILON, 10_000)
+            .ok_or_else(|| Error::invalid(name, f64::NAN, "a matrix with finite eigenvalues"))?;
+        let lmin = eig.eigenvalues.min();
+        if lmin < -1e-12 * m.amax().max(1e-300) {
             return Err(Error::invalid(
                 name,
                 lmin,
@@ -329,29 +470,62 @@ fn require_symmetric_psd<const N: usize>(name: &str, m: &SMatrix<f64, N, N>) -> 
     Ok(())
 }
 
-impl<const N: usize, const M: usize, const P: usize> HinfRiccatiProblem<N, M, P> {
+/// The symmetric square root of a symmetric positive semidefinite matrix (negative
+/// rounding-level eigenvalues clipped to 0).
+fn symmetric_sqrt(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    if m.is_empty() {
+        return Some(m.clone());
+    }
+    let eig = nalgebra::SymmetricEigen::try_new(m.clone(), f64::EPSILON, 10_000)?;
+    let d = DMatrix::from_diagonal(&eig.eigenvalues.map(|l| l.max(0.0).sqrt()));
+    Some(&eig.eigenvectors * d * eig.eigenvectors.transpose())
+}
+
+impl HinfRiccatiProblem {
     /// A problem with checked data.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] for a non-finite entry, or a weight that is not
-    /// symmetric positive semidefinite (named `riccati.output_weight`/`riccati.penalty`).
+    /// [`Error::DimensionMismatch`] naming the matrix; [`Error::InvalidParameter`] for a
+    /// non-finite entry (`riccati.A` …), or a weight that is not symmetric positive
+    /// semidefinite (`riccati.output_weight`, `riccati.penalty`).
     pub fn new(
-        a: SMatrix<f64, N, N>,
-        b: SMatrix<f64, N, M>,
-        g1: SMatrix<f64, N, P>,
-        output_weight: SMatrix<f64, N, N>,
-        penalty: SMatrix<f64, N, N>,
+        a: DMatrix<f64>,
+        b: DMatrix<f64>,
+        g1: DMatrix<f64>,
+        output_weight: DMatrix<f64>,
+        penalty: DMatrix<f64>,
     ) -> Result<Self> {
-        for (name, values) in [("riccati.A", a.as_slice()), ("riccati.B", b.as_slice())] {
-            if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+        let n = a.nrows();
+        for (what, expected, found) in [
+            ("columns of riccati.A", n, a.ncols()),
+            ("rows of riccati.B", n, b.nrows()),
+            ("rows of riccati.g1", n, g1.nrows()),
+            ("rows of riccati.output_weight", n, output_weight.nrows()),
+            ("columns of riccati.output_weight", n, output_weight.ncols()),
+            ("rows of riccati.penalty", n, penalty.nrows()),
+            ("columns of riccati.penalty", n, penalty.ncols()),
+        ] {
+            if expected != found {
+                return Err(Error::DimensionMismatch {
+                    what: what.into(),
+                    expected,
+                    found,
+                });
+            }
+        }
+        for (name, m) in [
+            ("riccati.A", &a),
+            ("riccati.B", &b),
+            ("riccati.g1", &g1),
+            ("riccati.output_weight", &output_weight),
+            ("riccati.penalty", &penalty),
+        ] {
+            if let Some(v) = m.iter().find(|v| !v.is_finite()) {
                 return Err(Error::invalid(name, *v, "finite"));
             }
         }
-        if let Some(v) = g1.iter().find(|v| !v.is_finite()) {
-            return Err(Error::invalid("riccati.g1", *v, "finite"));
-        }
-        require_symmetric_psd("riccati.output_weight", &output_weight)?;
-        require_symmetric_psd("riccati.penalty", &penalty)?;
+        require_weight("riccati.output_weight", &output_weight)?;
+        require_weight("riccati.penalty", &penalty)?;
         Ok(HinfRiccatiProblem {
             a,
             b,
@@ -361,6 +535,26 @@ impl<const N: usize, const M: usize, const P: usize> HinfRiccatiProblem<N, M, P>
         })
     }
 
+    /// [`HinfRiccatiProblem::new`] from fixed-size matrices.
+    ///
+    /// # Errors
+    /// As [`HinfRiccatiProblem::new`].
+    pub fn from_fixed<const N: usize, const M: usize, const P: usize>(
+        a: &SMatrix<f64, N, N>,
+        b: &SMatrix<f64, N, M>,
+        g1: &SMatrix<f64, N, P>,
+        output_weight: &SMatrix<f64, N, N>,
+        penalty: &SMatrix<f64, N, N>,
+    ) -> Result<Self> {
+        Self::new(
+            dense(a),
+            dense(b),
+            dense(g1),
+            dense(output_weight),
+            dense(penalty),
+        )
+    }
+
     /// The problem for a linearisation (A, B from it) with the projected unmatched
     /// channel g1 (e.g. from
     /// [`IntegralSlidingSurface::reduced_disturbance_matrix`](crate::IntegralSlidingSurface::reduced_disturbance_matrix)
@@ -368,54 +562,97 @@ impl<const N: usize, const M: usize, const P: usize> HinfRiccatiProblem<N, M, P>
     ///
     /// # Errors
     /// As [`HinfRiccatiProblem::new`].
-    pub fn from_linearization(
+    pub fn from_linearization<const N: usize, const M: usize, const P: usize>(
         lin: &Linearization<f64, N, M, P>,
-        g1: SMatrix<f64, N, P>,
-        output_weight: SMatrix<f64, N, N>,
-        penalty: SMatrix<f64, N, N>,
+        g1: &SMatrix<f64, N, P>,
+        output_weight: &SMatrix<f64, N, N>,
+        penalty: &SMatrix<f64, N, N>,
     ) -> Result<Self> {
-        Self::new(lin.a, lin.b, g1, output_weight, penalty)
+        Self::from_fixed(&lin.a, &lin.b, g1, output_weight, penalty)
     }
 
     /// G = BBᵀ − g1g1ᵀ/γ² (γ = ∞: BBᵀ).
-    pub fn quadratic_term(&self, gamma: f64) -> SMatrix<f64, N, N> {
-        let bb = self.b * self.b.transpose();
+    pub fn quadratic_term(&self, gamma: f64) -> DMatrix<f64> {
+        let bb = &self.b * self.b.transpose();
         if gamma.is_infinite() {
             bb
         } else {
-            bb - self.g1 * self.g1.transpose() / (gamma * gamma)
+            bb - &self.g1 * self.g1.transpose() / (gamma * gamma)
         }
     }
 
-    /// The Hamiltonian matrix [A, −G; −Q, −Aᵀ] (2N × 2N), Q = CᵀC + F.
+    /// Q = CᵀC + F.
+    pub fn state_weight(&self) -> DMatrix<f64> {
+        &self.output_weight + &self.penalty
+    }
+
+    /// The Hamiltonian matrix [A, −G; −Q, −Aᵀ] (2n × 2n), (11.4).
     pub fn hamiltonian(&self, gamma: f64) -> DMatrix<f64> {
-        let g = self.quadratic_term(gamma);
-        let q = self.output_weight + self.penalty;
-        let mut h = DMatrix::<f64>::zeros(2 * N, 2 * N);
-        h.view_mut((0, 0), (N, N)).copy_from(&self.a);
-        h.view_mut((0, N), (N, N)).copy_from(&(-g));
-        h.view_mut((N, 0), (N, N)).copy_from(&(-q));
-        h.view_mut((N, N), (N, N)).copy_from(&(-self.a.transpose()));
-        h
+        care::hamiltonian(&self.a, &self.quadratic_term(gamma), &self.state_weight())
     }
 
     /// The ARE residual AᵀX + XA − XGX + Q for a candidate X.
-    pub fn residual_matrix(&self, x: &SMatrix<f64, N, N>, gamma: f64) -> SMatrix<f64, N, N> {
-        let g = self.quadratic_term(gamma);
-        let q = self.output_weight + self.penalty;
-        self.a.transpose() * x + x * self.a - x * g * x + q
+    pub fn residual_matrix(&self, x: &DMatrix<f64>, gamma: f64) -> DMatrix<f64> {
+        self.a.transpose() * x + x * &self.a - x * self.quadratic_term(gamma) * x
+            + self.state_weight()
     }
 
-    /// Solves the H∞ ARE at level γ (module docs).
+    /// The H∞ ARE as the CARE (11.10): inputs [B g1], R = diag(I, −γ²I), S = 0, Q = CᵀC
+    /// + F (γ = ∞: inputs B, R = I).
     ///
     /// # Errors
-    /// γ ≤ 0 or NaN: [`Error::InvalidParameter`]; γ below γ*: [`Error::InvalidParameter`]
-    /// on `hinf.gamma` saying which of the three failures occurred; a numerical failure:
-    /// [`Error::Config`].
-    pub fn solve(&self, gamma: f64) -> Result<HinfRiccatiSolution<N, M, P>> {
-        if !greater(gamma, 0.0) {
+    /// [`Error::InvalidParameter`] for γ not > 0.
+    pub fn care(&self, gamma: f64) -> Result<Care> {
+        if gamma.is_nan() || gamma <= 0.0 {
             return Err(Error::invalid("hinf.gamma", gamma, "> 0 (or +∞ for LQR)"));
         }
+        let (n, m) = (self.a.nrows(), self.b.ncols());
+        let (b, r) = if gamma.is_infinite() {
+            (self.b.clone(), DMatrix::identity(m, m))
+        } else {
+            let p = self.g1.ncols();
+            let mut b = DMatrix::zeros(n, m + p);
+            b.view_mut((0, 0), (n, m)).copy_from(&self.b);
+            b.view_mut((0, m), (n, p)).copy_from(&self.g1);
+            let mut r = DMatrix::identity(m + p, m + p);
+            for i in m..m + p {
+                r[(i, i)] = -gamma * gamma;
+            }
+            (b, r)
+        };
+        Ok(Care::new(self.a.clone(), b, self.state_weight(), r)?)
+    }
+
+    /// The loop a feedback u0 = K x closes: ẋ = (A + BK)x + g1 w, z = (Q^½x, Kx), whose
+    /// ‖T_zw‖∞ < γ a design at level γ must achieve (module docs).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for a K that is not m × n.
+    pub fn closed_loop(&self, k: &DMatrix<f64>) -> Result<StateSpace> {
+        let (n, m) = (self.a.nrows(), self.b.ncols());
+        if k.shape() != (m, n) {
+            return Err(Error::DimensionMismatch {
+                what: "entries of the feedback gain K (m × n)".into(),
+                expected: m * n,
+                found: k.len(),
+            });
+        }
+        let root = symmetric_sqrt(&self.state_weight())
+            .ok_or_else(|| Error::invalid("riccati.penalty", f64::NAN, "finite"))?;
+        let mut cz = DMatrix::zeros(n + m, n);
+        cz.view_mut((0, 0), (n, n)).copy_from(&root);
+        cz.view_mut((n, 0), (m, n)).copy_from(k);
+        let d = DMatrix::zeros(n + m, self.g1.ncols());
+        StateSpace::new(&self.a + &self.b * k, self.g1.clone(), cz, d)
+    }
+
+    /// Solves the H∞ ARE at level γ and certifies the design (module docs).
+    ///
+    /// # Errors
+    /// γ not > 0 or a level that is not (certifiably) achieved: [`Error::InvalidParameter`]
+    /// on `hinf.gamma` saying which check failed; a failure on the data:
+    /// [`Error::Riccati`].
+    pub fn solve(&self, gamma: f64) -> Result<HinfRiccatiSolution> {
         self.classify(gamma).map_err(Error::from)
     }
 
@@ -426,376 +663,183 @@ impl<const N: usize, const M: usize, const P: usize> HinfRiccatiProblem<N, M, P>
     pub fn classify(
         &self,
         gamma: f64,
-    ) -> core::result::Result<HinfRiccatiSolution<N, M, P>, RiccatiFailure> {
+    ) -> core::result::Result<HinfRiccatiSolution, RiccatiFailure> {
+        if gamma.is_nan() || gamma <= 0.0 {
+            return Err(RiccatiFailure::InvalidLevel { gamma });
+        }
+        let numerical = |what: String| RiccatiFailure::Numerical { gamma, what };
         let g = self.quadratic_term(gamma);
-        let q = self.output_weight + self.penalty;
-        let care = solve_care(&to_dyn(&self.a), &to_dyn(&g), &to_dyn(&q), gamma)?;
-        let x = SMatrix::<f64, N, N>::from_column_slice(care.x.as_slice());
-        let feedback_gain = -(self.b.transpose() * x);
+        let std = care::solve_standard(&self.a, &g, &self.state_weight())
+            .map_err(|e| RiccatiFailure::from_care(gamma, e))?;
+        let x = std.x;
+        let eig = nalgebra::SymmetricEigen::try_new(x.clone(), f64::EPSILON, 10_000)
+            .ok_or_else(|| numerical("eigenvalues of X did not converge".into()))?;
+        let min_eigenvalue = eig
+            .eigenvalues
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let max_eigenvalue = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
+        if min_eigenvalue.is_nan()
+            || min_eigenvalue <= 1e-13 * max_eigenvalue.max(f64::MIN_POSITIVE)
+        {
+            return Err(RiccatiFailure::NotPositiveDefinite {
+                gamma,
+                min_eigenvalue,
+            });
+        }
+        let feedback_gain = -(self.b.transpose() * &x);
         let worst_case_gain = if gamma.is_infinite() {
-            SMatrix::zeros()
+            DMatrix::zeros(self.g1.ncols(), x.nrows())
         } else {
-            self.g1.transpose() * x / (gamma * gamma)
+            self.g1.transpose() * &x / (gamma * gamma)
         };
+        let (certified_abscissa, achieved) = self.certify_loop(gamma, &feedback_gain)?;
         Ok(HinfRiccatiSolution {
             gamma,
             x,
             feedback_gain,
             worst_case_gain,
-            residual: care.residual,
-            closed_loop_abscissa: care.abscissa,
-            min_eigenvalue: care.min_eigenvalue,
-            sign_iterations: care.sign_iterations,
-            newton_steps: care.newton_steps,
+            residual: std.residual,
+            residual_scale: std.residual_scale,
+            condition: std.condition,
+            closed_loop_abscissa: std.abscissa,
+            certified_abscissa,
+            min_eigenvalue,
+            achieved,
+            sign_iterations: std.sign_iterations,
+            newton_steps: std.newton_steps,
         })
     }
 
-    /// Brackets the optimal level γ* by bisection on feasibility (feasible ⇔ a positive
-    /// definite stabilising solution exists; monotone in γ), between 0 and `upper`, to
-    /// relative width `rel_tol` (geometric bisection once both ends are positive).
+    /// Steps 2 and 3 of the module docs for the feedback K: the certified abscissa of
+    /// A + BK and ‖T_zw‖∞ (≤ γ).
+    fn certify_loop(
+        &self,
+        gamma: f64,
+        k: &DMatrix<f64>,
+    ) -> core::result::Result<(f64, HinfNorm), RiccatiFailure> {
+        let numerical = |e: Error| RiccatiFailure::Numerical {
+            gamma,
+            what: e.to_string(),
+        };
+        let sys = self.closed_loop(k).map_err(numerical)?;
+        let (abscissa, worst) = certified_abscissa(&sys).map_err(numerical)?;
+        if abscissa.is_nan() || abscissa >= 0.0 {
+            let (p, bound) = worst;
+            return Err(RiccatiFailure::NotStable {
+                gamma,
+                re: p.re,
+                im: p.im,
+                bound,
+            });
+        }
+        let mut achieved = sys.hinf_norm(CERTIFICATE_NORM_TOL).map_err(numerical)?;
+        if gamma.is_finite() && achieved.upper_bound > gamma && achieved.value < gamma {
+            // Borderline: the central design's margin vanishes like (γ − γ*)² near γ*;
+            // resolve the norm as far as floating point allows before refusing.
+            achieved = sys.hinf_norm(1e-14).map_err(numerical)?;
+        }
+        if gamma.is_finite() && (achieved.upper_bound.is_nan() || achieved.upper_bound > gamma) {
+            return Err(RiccatiFailure::NotAchieved {
+                gamma,
+                achieved: achieved.upper_bound,
+            });
+        }
+        Ok((abscissa, achieved))
+    }
+
+    /// The smallest certified ‖T_zw‖∞ among the LQR design and (A certifiably Hurwitz)
+    /// the open loop: an upper bound of γ*.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] when `upper` is not finite and > 0, `rel_tol` not in
-    /// (0, 1), or `upper` itself is infeasible (raise it); a numerical failure.
-    pub fn optimal_gamma(&self, upper: f64, rel_tol: f64) -> Result<GammaBracket> {
-        crate::error::require_positive("riccati.gamma_upper", upper)?;
-        if !(greater(rel_tol, 0.0) && rel_tol < 1.0) {
+    /// [`Error::Riccati`] with the LQR failure when neither loop is certifiably stable
+    /// ((A, B) not stabilisable, or an unobservable mode of (Q, A) on the axis).
+    pub fn achievable_level(&self) -> Result<f64> {
+        let lqr = self.classify(f64::INFINITY);
+        let zero = DMatrix::zeros(self.b.ncols(), self.a.nrows());
+        let open = self
+            .certify_loop(f64::INFINITY, &zero)
+            .map(|(_, n)| n.upper_bound);
+        match (lqr, open) {
+            (Ok(l), Ok(o)) => Ok(l.achieved.upper_bound.min(o)),
+            (Ok(l), Err(_)) => Ok(l.achieved.upper_bound),
+            (Err(_), Ok(o)) => Ok(o),
+            (Err(f), Err(_)) => Err(Error::Riccati(f)),
+        }
+    }
+
+    /// Brackets the optimal level γ* (module docs): from [`achievable_level`]
+    /// (doubling until a level is certified), halving until one is refused, then
+    /// geometric bisection to feasible/infeasible ≤ 1 + `rel_tol`.
+    ///
+    /// [`achievable_level`]: HinfRiccatiProblem::achievable_level
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for `rel_tol` not in (0, 1); the errors of
+    /// [`HinfRiccatiProblem::achievable_level`]; [`Error::Riccati`] when no level up to
+    /// 2⁶⁰ × the start is certified.
+    pub fn optimal_gamma(&self, rel_tol: f64) -> Result<GammaBracket> {
+        if rel_tol.is_nan() || rel_tol <= 0.0 || rel_tol >= 1.0 {
             return Err(Error::invalid("riccati.rel_tol", rel_tol, "in (0, 1)"));
         }
-        let mut solves = 1;
-        match self.classify(upper) {
-            Ok(_) => {}
-            Err(f) if f.means_gamma_too_small() => {
-                return Err(Error::invalid(
-                    "riccati.gamma_upper",
-                    upper,
-                    format!("a feasible level ({f}); raise it"),
-                ))
+        let start = self.achievable_level()?;
+        let solves = core::cell::Cell::new(0);
+        let try_level = |gamma: f64| {
+            solves.set(solves.get() + 1);
+            self.classify(gamma)
+        };
+        // The feasible end: just above the start (feasible in exact arithmetic), doubling
+        // past borderline refusals.
+        let mut hi = if start > 0.0 { start * 1.01 } else { 1.0 };
+        let mut design = loop {
+            match try_level(hi) {
+                Ok(d) => break d,
+                Err(f) if hi > start.max(1.0) * 2f64.powi(60) => return Err(Error::Riccati(f)),
+                Err(_) => hi *= 2.0,
             }
-            Err(f) => return Err(f.into()),
+        };
+        // The infeasible end: halving from the feasible one.
+        let floor = 1e-12 * hi;
+        let (mut lo, mut reason) = (0.0, None);
+        while hi / 2.0 >= floor {
+            match try_level(hi / 2.0) {
+                Ok(d) => (hi, design) = (hi / 2.0, d),
+                Err(f) => {
+                    (lo, reason) = (hi / 2.0, Some(f));
+                    break;
+                }
+            }
         }
-        let (mut lo, mut hi) = (0.0_f64, upper);
-        while hi - lo > rel_tol * hi && solves < 400 {
-            let mid = if lo > 0.0 { (lo * hi).sqrt() } else { 0.5 * hi };
-            // Give up halving towards 0 once the level is negligible.
-            if lo == 0.0 && mid < 1e-12 * upper {
-                lo = mid;
-                break;
-            }
-            solves += 1;
-            match self.classify(mid) {
-                Ok(_) => hi = mid,
-                Err(f) if f.means_gamma_too_small() => lo = mid,
-                Err(f) => return Err(f.into()),
+        // Geometric bisection between two tested ends.
+        while lo > 0.0 && hi / lo - 1.0 > rel_tol && solves.get() < MAX_GAMMA_SOLVES {
+            let mid = (lo * hi).sqrt();
+            match try_level(mid) {
+                Ok(d) => (hi, design) = (mid, d),
+                Err(f) => (lo, reason) = (mid, Some(f)),
             }
         }
         Ok(GammaBracket {
             infeasible: lo,
+            infeasible_reason: reason,
             feasible: hi,
-            solves,
+            design,
+            start,
+            solves: solves.get(),
         })
     }
 }
 
-/// The stabilising solution of AᵀX + XA − XGX + Q = 0 with diagnostics.
-pub(crate) struct CareSolution {
-    pub x: DMatrix<f64>,
-    pub residual: f64,
-    pub abscissa: f64,
-    pub min_eigenvalue: f64,
-    pub sign_iterations: usize,
-    pub newton_steps: usize,
-}
-
-fn numerical(gamma: f64, detail: impl Into<String>) -> RiccatiFailure {
-    RiccatiFailure::Numerical {
-        gamma,
-        detail: detail.into(),
-    }
-}
-
-/// Eigenvalues (re, im) of a real square matrix via the real Schur form.
-pub(crate) fn eigenvalues(m: &DMatrix<f64>) -> Option<Vec<(f64, f64)>> {
-    if m.is_empty() {
-        return Some(Vec::new());
-    }
-    if m.nrows() == 1 {
-        return Some(vec![(m[(0, 0)], 0.0)]);
-    }
-    let schur = nalgebra::Schur::try_new(m.clone(), f64::EPSILON, 100_000)?;
-    Some(
-        schur
-            .complex_eigenvalues()
-            .iter()
-            .map(|c| (c.re, c.im))
-            .collect(),
-    )
-}
-
-/// The Hamiltonian eigenvalue closest to the imaginary axis (relative to its modulus).
-fn closest_to_axis(h: &DMatrix<f64>, gamma: f64) -> RiccatiFailure {
-    match eigenvalues(h) {
-        Some(ev) => {
-            let best = ev
-                .into_iter()
-                .min_by(|a, b| a.0.abs().total_cmp(&b.0.abs()))
-                .unwrap_or((0.0, 0.0));
-            RiccatiFailure::ImaginaryAxisEigenvalues {
-                gamma,
-                re: best.0,
-                im: best.1,
-            }
-        }
-        None => numerical(
-            gamma,
-            "eigenvalues of the Hamiltonian: Schur iteration failed",
-        ),
-    }
-}
-
-/// The Lyapunov operator Y ↦ AᵀY + YA as an n² × n² matrix on column-major vec(Y).
-pub(crate) fn lyapunov_operator(a: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = a.nrows();
-    let eye = DMatrix::<f64>::identity(n, n);
-    let at = a.transpose();
-    eye.kronecker(&at) + at.kronecker(&eye)
-}
-
-/// Solves AᵀY + YA + C = 0 by Kronecker products (N ≤ [`MAX_KRONECKER_DIM`]).
-///
-/// # Errors
-/// [`Error::Config`] when the dimension is too large or the operator is singular (A has
-/// eigenvalues λi + λj = 0).
-pub fn solve_lyapunov<const N: usize>(
-    a: &SMatrix<f64, N, N>,
-    c: &SMatrix<f64, N, N>,
-) -> Result<SMatrix<f64, N, N>> {
-    let y = lyapunov_dyn(&to_dyn(a), &to_dyn(c))
-        .ok_or_else(|| Error::Config("Lyapunov equation AᵀY + YA + C = 0: A has eigenvalues with λi + λj = 0 (or N is above MAX_KRONECKER_DIM), so it has no unique solution".into()))?;
-    let y = SMatrix::<f64, N, N>::from_column_slice(y.as_slice());
-    Ok((y + y.transpose()) * 0.5)
-}
-
-fn lyapunov_dyn(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let n = a.nrows();
-    if n > MAX_KRONECKER_DIM {
-        return None;
-    }
-    let op = lyapunov_operator(a);
-    let rhs = DMatrix::from_column_slice(n * n, 1, (-c).as_slice());
-    let sol = op.lu().solve(&rhs)?;
-    let y = DMatrix::from_column_slice(n, n, sol.as_slice());
-    y.iter().all(|v| v.is_finite()).then_some(y)
-}
-
-fn care_residual(
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-) -> (DMatrix<f64>, f64) {
-    let atx = a.transpose() * x;
-    let xa = x * a;
-    let xgx = x * g * x;
-    let r = &atx + &xa - &xgx + q;
-    let scale = atx.norm() + xa.norm() + xgx.norm() + q.norm();
-    let rel = if scale > 0.0 {
-        r.norm() / scale
-    } else {
-        r.norm()
-    };
-    (r, rel)
-}
-
-/// The matrix sign function of `h` by the scaled Newton iteration; `None` when an
-/// iterate is singular or it does not converge.
-fn sign_function(h: &DMatrix<f64>) -> Option<(DMatrix<f64>, usize)> {
-    let dim = h.nrows() as f64;
-    let mut z = h.clone();
-    let mut scaling = true;
-    let mut previous = f64::INFINITY;
-    for k in 1..=MAX_SIGN_ITERATIONS {
-        let lu = z.clone().lu();
-        let u = lu.u();
-        let mut log_det = 0.0;
-        for i in 0..u.nrows() {
-            let d = u[(i, i)].abs();
-            if !(greater(d, 0.0) && d.is_finite()) {
-                return None;
-            }
-            log_det += d.ln();
-        }
-        let inv = lu.try_inverse()?;
-        let c = if scaling { (-log_det / dim).exp() } else { 1.0 };
-        let next = (&z * c + inv / c) * 0.5;
-        let delta = (&next - &z).norm() / next.norm().max(f64::MIN_POSITIVE);
-        z = next;
-        if !delta.is_finite() {
-            return None;
-        }
-        if delta < 1e-2 {
-            scaling = false;
-        }
-        // Quadratic convergence: stop once the change is at rounding level or stops
-        // decreasing near it.
-        if delta <= 1e-13 * dim || (delta < 1e-8 && delta >= previous) {
-            return Some((z, k));
-        }
-        previous = delta;
-    }
-    None
-}
-
-/// Solves AᵀX + XA − XGX + Q = 0 for the stabilising solution (module docs).
-pub(crate) fn solve_care(
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    gamma: f64,
-) -> core::result::Result<CareSolution, RiccatiFailure> {
-    let n = a.nrows();
-    if n == 0 {
-        return Ok(CareSolution {
-            x: DMatrix::zeros(0, 0),
-            residual: 0.0,
-            abscissa: f64::NEG_INFINITY,
-            min_eigenvalue: f64::INFINITY,
-            sign_iterations: 0,
-            newton_steps: 0,
-        });
-    }
-    if a.iter()
-        .chain(g.iter())
-        .chain(q.iter())
-        .any(|v| !v.is_finite())
-    {
-        return Err(numerical(gamma, "non-finite Riccati data"));
-    }
-    let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
-    h.view_mut((0, 0), (n, n)).copy_from(a);
-    h.view_mut((0, n), (n, n)).copy_from(&(-g));
-    h.view_mut((n, 0), (n, n)).copy_from(&(-q));
-    h.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
-
-    let Some((z, sign_iterations)) = sign_function(&h) else {
-        return Err(closest_to_axis(&h, gamma));
-    };
-    // sign(H) has n eigenvalues −1 and n eigenvalues +1 exactly when no eigenvalue of H
-    // is on the imaginary axis (trace 0, Z² = I).
-    let z2 = &z * &z - DMatrix::<f64>::identity(2 * n, 2 * n);
-    if z.trace().abs() > 0.5 || z2.norm() > 1e-6 * z.norm().powi(2).max(1.0) {
-        return Err(closest_to_axis(&h, gamma));
-    }
-    let eye = DMatrix::<f64>::identity(n, n);
-    let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n))
-        .copy_from(&z.view((0, n), (n, n)));
-    lhs.view_mut((n, 0), (n, n))
-        .copy_from(&(z.view((n, n), (n, n)) + &eye));
-    let mut rhs = DMatrix::<f64>::zeros(2 * n, n);
-    rhs.view_mut((0, 0), (n, n))
-        .copy_from(&(-(z.view((0, 0), (n, n)) + &eye)));
-    rhs.view_mut((n, 0), (n, n))
-        .copy_from(&(-z.view((n, 0), (n, n))));
-    let qr = lhs.qr();
-    let r = qr.r();
-    let diag: Vec<f64> = (0..n).map(|i| r[(i, i)].abs()).collect();
-    let dmax = diag.iter().copied().fold(0.0, f64::max);
-    let dmin = diag.iter().copied().fold(f64::INFINITY, f64::min);
-    let rcond = if dmax > 0.0 { dmin / dmax } else { 0.0 };
-    if !greater(rcond, 1e-12) {
-        return Err(RiccatiFailure::Unbounded { gamma, rcond });
-    }
-    let qt_rhs = qr.q().transpose() * rhs;
-    let Some(x) = r.solve_upper_triangular(&qt_rhs) else {
-        return Err(RiccatiFailure::Unbounded { gamma, rcond });
-    };
-    let mut x = (&x + x.transpose()) * 0.5;
-    if x.iter().any(|v| !v.is_finite()) {
-        return Err(RiccatiFailure::Unbounded { gamma, rcond });
-    }
-
-    // Newton polishing: (A − GX)ᵀΔ + Δ(A − GX) = −R(X).
-    let (mut res, mut rel) = care_residual(a, g, q, &x);
-    let mut newton_steps = 0;
-    if n <= MAX_KRONECKER_DIM {
-        for _ in 0..3 {
-            if rel < 1e-15 {
-                break;
-            }
-            let ac = a - g * &x;
-            let Some(delta) = lyapunov_dyn(&ac, &res) else {
-                break;
-            };
-            let candidate = &x + &delta;
-            let candidate = (&candidate + candidate.transpose()) * 0.5;
-            let (r2, rel2) = care_residual(a, g, q, &candidate);
-            if rel2 < rel {
-                x = candidate;
-                res = r2;
-                rel = rel2;
-                newton_steps += 1;
-            } else {
-                break;
-            }
+/// max over the poles of Re λ + (its error bound), and the pole attaining it.
+fn certified_abscissa(sys: &StateSpace) -> Result<(f64, (Complex<f64>, f64))> {
+    let mut worst = (f64::NEG_INFINITY, (Complex::new(0.0, 0.0), 0.0));
+    for (p, bound) in sys.poles_with_error_bounds()? {
+        let v = p.re + bound;
+        if v.is_nan() || v > worst.0 {
+            worst = (v, (p, bound));
         }
     }
-
-    let ac = a - g * &x;
-    let abscissa = eigenvalues(&ac)
-        .ok_or_else(|| numerical(gamma, "closed-loop eigenvalues: Schur iteration failed"))?
-        .iter()
-        .map(|e| e.0)
-        .fold(f64::NEG_INFINITY, f64::max);
-    if !greater(0.0, abscissa) {
-        return Err(closest_to_axis(&h, gamma));
-    }
-    let sym = nalgebra::SymmetricEigen::try_new(x.clone(), f64::EPSILON, 10_000)
-        .ok_or_else(|| numerical(gamma, "eigenvalues of X did not converge"))?;
-    let min_eigenvalue = sym
-        .eigenvalues
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min);
-    let max_eigenvalue = sym.eigenvalues.iter().copied().fold(0.0, f64::max);
-    if !greater(
-        min_eigenvalue,
-        1e-13 * max_eigenvalue.max(f64::MIN_POSITIVE),
-    ) {
-        return Err(RiccatiFailure::NotPositiveDefinite {
-            gamma,
-            min_eigenvalue,
-        });
-    }
-    if !greater(1e-6, rel) {
-        // The sign iteration can converge spuriously when H has imaginary-axis
-        // eigenvalues (rounding pushes them off the axis to either side); the residual
-        // exposes it.
-        let failure = closest_to_axis(&h, gamma);
-        if let RiccatiFailure::ImaginaryAxisEigenvalues { re, im, .. } = failure {
-            if re.abs() <= 1e-8 * (re.abs() + im.abs()).max(h.norm() * 1e-8) {
-                return Err(failure);
-            }
-        }
-        return Err(numerical(
-            gamma,
-            format!("the Riccati solution is inaccurate (relative residual {rel:.1e})"),
-        ));
-    }
-    Ok(CareSolution {
-        x,
-        residual: rel,
-        abscissa,
-        min_eigenvalue,
-        sign_iterations,
-        newton_steps,
-    })
-}
-
-/// `a > b`, with NaN on either side giving `false` (so `!greater(a, b)` catches NaN).
-#[inline]
-fn greater<T: PartialOrd>(a: T, b: T) -> bool {
-    matches!(a.partial_cmp(&b), Some(core::cmp::Ordering::Greater))
+    Ok(worst)
 }
 
 #[cfg(test)]
@@ -804,13 +848,13 @@ mod tests {
     use crate::hinf::verify::{max_symmetric_eigenvalue, quadratic_hji_matrix};
     use nalgebra::{Matrix1, Matrix2, Matrix4, Matrix4x2, Vector2, Vector4};
 
-    fn scalar(a: f64, b: f64, g: f64, c2: f64, f: f64) -> HinfRiccatiProblem<1, 1, 1> {
-        HinfRiccatiProblem::new(
-            Matrix1::new(a),
-            Matrix1::new(b),
-            Matrix1::new(g),
-            Matrix1::new(c2),
-            Matrix1::new(f),
+    fn scalar(a: f64, b: f64, g: f64, c2: f64, f: f64) -> HinfRiccatiProblem {
+        HinfRiccatiProblem::from_fixed(
+            &Matrix1::new(a),
+            &Matrix1::new(b),
+            &Matrix1::new(g),
+            &Matrix1::new(c2),
+            &Matrix1::new(f),
         )
         .unwrap()
     }
@@ -846,16 +890,17 @@ mod tests {
                 if gamma.is_finite() {
                     // HJI [19] with V = xᵀXx, P = 2X: H ≡ 0.
                     let m = quadratic_hji_matrix(
-                        &p.a,
-                        &p.b,
-                        &p.g1,
-                        &(s.x * 2.0),
+                        &Matrix1::new(a),
+                        &Matrix1::new(b),
+                        &Matrix1::new(g),
+                        &(s.x_fixed::<1>().unwrap() * 2.0),
                         gamma,
                         &Matrix1::new(c2.sqrt()),
-                        &p.penalty,
+                        &Matrix1::new(f),
                     )
                     .unwrap();
                     assert!(m[(0, 0)].abs() <= 1e-12 * s.x[(0, 0)].max(1.0), "{m:?}");
+                    assert!(s.achieved.upper_bound <= gamma);
                 }
                 assert_eq!(s.feedback_gain[(0, 0)], -b * s.x[(0, 0)]);
             }
@@ -883,9 +928,7 @@ mod tests {
             err.contains("hinf.gamma") && err.contains("imaginary axis"),
             "{err}"
         );
-        // At γ* the problem is singular: within ~1e-9 of it the sign iteration cannot
-        // converge in floating point, so the bracket is as sharp as the conditioning.
-        let bracket = p.optimal_gamma(100.0, 1e-9).unwrap();
+        let bracket = p.optimal_gamma(1e-9).unwrap();
         assert!(bracket.feasible >= gstar && bracket.infeasible <= gstar * (1.0 + 1e-6));
         assert!((bracket.feasible - gstar) < 1e-6 * gstar, "{bracket:?}");
 
@@ -903,7 +946,7 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
-        let bracket = p.optimal_gamma(100.0, 1e-9).unwrap();
+        let bracket = p.optimal_gamma(1e-9).unwrap();
         assert!(bracket.feasible >= gstar, "{bracket:?}");
         assert!((bracket.feasible - gstar) < 1e-6 * gstar, "{bracket:?}");
     }
@@ -921,66 +964,69 @@ mod tests {
         let g1 = Matrix4x2::new(1.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.3, 0.0);
         let c = Matrix4::from_diagonal(&Vector4::new(1.0, 0.5, 1.0, 0.5));
         let f = Matrix4::identity() * 0.01;
-        let p = HinfRiccatiProblem::new(a, b, g1, c.transpose() * c, f).unwrap();
-        let bracket = p.optimal_gamma(1e3, 1e-6).unwrap();
+        let p = HinfRiccatiProblem::from_fixed(&a, &b, &g1, &(c.transpose() * c), &f).unwrap();
+        let bracket = p.optimal_gamma(1e-6).unwrap();
         for factor in [1.05, 2.0, 10.0] {
             let gamma = factor * bracket.feasible;
             let s = p.solve(gamma).unwrap();
             assert!(s.residual <= 1e-9, "{}", s.residual);
-            let m = quadratic_hji_matrix(&a, &b, &g1, &(s.x * 2.0), gamma, &c, &f).unwrap();
-            let scale = s.x.norm().max(1.0);
+            let x = s.x_fixed::<4>().unwrap();
+            let m = quadratic_hji_matrix(&a, &b, &g1, &(x * 2.0), gamma, &c, &f).unwrap();
+            let scale = x.norm().max(1.0);
             assert!(max_symmetric_eigenvalue(&m).unwrap().abs() <= 1e-8 * scale);
-            // Independent check by the Hamiltonian H∞-norm algorithm of `linear`: the
-            // closed loop ẋ = (A + BK)x + g1 w, z = (Cx, Kx, F^½x) has ‖T_zw‖∞ ≤ γ.
-            let acl = a + b * s.feedback_gain;
+            // Independent check by a dense frequency sweep of the closed loop
+            // ẋ = (A + BK)x + g1 w, z = (Cx, Kx, F^½x): below γ everywhere.
+            let k = SMatrix::<f64, 2, 4>::from_fn(|i, j| s.feedback_gain[(i, j)]);
+            let acl = dense(&(a + b * k));
             let mut cz = DMatrix::<f64>::zeros(10, 4);
             cz.view_mut((0, 0), (4, 4)).copy_from(&c);
-            cz.view_mut((4, 0), (2, 4)).copy_from(&s.feedback_gain);
+            cz.view_mut((4, 0), (2, 4)).copy_from(&k);
             cz.view_mut((6, 0), (4, 4))
                 .copy_from(&(Matrix4::identity() * 0.1));
-            let norm = crate::hinf::norm::hinf_norm(
-                &to_dyn(&acl),
-                &to_dyn(&g1),
+            let omegas: Vec<f64> = (0..4000).map(|i| 1e-3 * 1.004f64.powi(i)).collect();
+            let sweep = crate::hinf::norm::frequency_sweep(
+                &acl,
+                &dense(&g1),
                 &cz,
                 &DMatrix::zeros(10, 2),
-                1e-9,
+                &omegas,
             )
             .unwrap();
-            assert!(norm.value < gamma, "{} vs {gamma}", norm.value);
+            let peak = sweep.iter().map(|(_, g)| *g).fold(0.0, f64::max);
+            assert!(peak <= s.achieved.upper_bound && s.achieved.upper_bound <= gamma);
         }
         assert!(p.solve(0.95 * bracket.infeasible).is_err());
     }
 
     #[test]
-    fn lyapunov_solver_and_lqr_closed_form() {
-        let a = Matrix2::new(-1.0, 2.0, 0.0, -3.0);
-        let c = Matrix2::new(1.0, 0.2, 0.2, 2.0);
-        let y = solve_lyapunov(&a, &c).unwrap();
-        assert!((a.transpose() * y + y * a + c).amax() < 1e-14);
+    fn lqr_closed_form_and_gamma_independence_without_disturbance() {
         // Double integrator LQR: X = [[√3, 1], [1, √3]].
-        let p = HinfRiccatiProblem::new(
-            Matrix2::new(0.0, 1.0, 0.0, 0.0),
-            Vector2::new(0.0, 1.0),
-            Vector2::new(0.0, 0.0),
-            Matrix2::identity(),
-            Matrix2::zeros(),
+        let p = HinfRiccatiProblem::from_fixed(
+            &Matrix2::new(0.0, 1.0, 0.0, 0.0),
+            &Vector2::new(0.0, 1.0),
+            &Vector2::new(0.0, 0.0),
+            &Matrix2::identity(),
+            &Matrix2::zeros(),
         )
         .unwrap();
         let s = p.solve(f64::INFINITY).unwrap();
         let s3 = 3f64.sqrt();
-        assert!((s.x - Matrix2::new(s3, 1.0, 1.0, s3)).amax() < 1e-13);
-        // g1 = 0: every γ gives the LQR solution.
-        assert!((p.solve(0.01).unwrap().x - s.x).amax() < 1e-12);
+        assert!((s.x_fixed::<2>().unwrap() - Matrix2::new(s3, 1.0, 1.0, s3)).amax() < 1e-13);
+        // g1 = 0: every γ gives the LQR solution (and T_zw ≡ 0).
+        assert!((p.solve(0.01).unwrap().x - &s.x).amax() < 1e-12);
+        // The H∞ ARE is the CARE with inputs [B g1] and R = diag(I, −γ²I).
+        let care = p.care(0.5).unwrap().solve().unwrap();
+        assert!((care.x - &s.x).amax() < 1e-12);
     }
 
     #[test]
     fn invalid_data_is_named() {
-        let e = HinfRiccatiProblem::new(
-            Matrix1::new(1.0),
-            Matrix1::new(1.0),
-            Matrix1::new(1.0),
-            Matrix1::new(-1.0),
-            Matrix1::new(0.0),
+        let e = HinfRiccatiProblem::from_fixed(
+            &Matrix1::new(1.0),
+            &Matrix1::new(1.0),
+            &Matrix1::new(1.0),
+            &Matrix1::new(-1.0),
+            &Matrix1::new(0.0),
         )
         .unwrap_err()
         .to_string();
@@ -988,8 +1034,10 @@ mod tests {
         let p = scalar(1.0, 1.0, 1.0, 1.0, 0.0);
         assert!(p.solve(0.0).unwrap_err().to_string().contains("hinf.gamma"));
         assert!(p.solve(f64::NAN).is_err());
-        // Unstabilisable (b = 0, a > 0): no stabilising solution at any γ.
+        assert!(p.solve(2.0).unwrap().x_fixed::<2>().is_err());
+        // Unstabilisable (b = 0, a > 0): no stabilising solution at any γ, and no γ*.
         let p = scalar(1.0, 0.0, 1.0, 1.0, 0.0);
         assert!(p.solve(f64::INFINITY).is_err());
+        assert!(matches!(p.optimal_gamma(1e-3), Err(Error::Riccati(_))));
     }
 }
