@@ -100,7 +100,7 @@ impl IntegratorSpec {
     pub fn step_budget(&self, span: f64) -> (f64, &'static str, f64) {
         match (self, self.fixed_step()) {
             (IntegratorSpec::Dopri5(d), _) => {
-                let n = d.max_steps as f64;
+                let n = d.max_steps() as f64;
                 (n, "integrator.max_steps", n)
             }
             (_, Some(step)) => (span / step, "integrator.step", step),
