@@ -1,5 +1,10 @@
 //! Exogenous signals: disturbances w_m, w_u (value, derivative, bound) and smooth
-//! references with derivatives up to order 4 (spec §4 needs q_d⁽⁴⁾).
+//! references, which are signals with derivatives up to order 4 (docs/method.md §4 needs
+//! q_d⁽⁴⁾).
+//!
+//! One sinusoid serves both roles: [`Sinusoid`] holds the k-th derivative
+//! a ωᵏ sin(ω t + φ + k π/2); [`Sine`] (a sinusoid plus an offset), [`SumOfSines`] and
+//! [`BandLimitedNoise`] are built from it, as disturbances and as references alike.
 
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
@@ -27,6 +32,21 @@ pub trait Signal<T: Scalar> {
     }
 }
 
+/// A smooth reference r(t): a [`Signal`] whose derivatives up to order 4 are known
+/// (docs/method.md §4: the backstepping design of \[30\]–\[34\] needs q_d⁽⁴⁾). As a signal
+/// its value and derivative are `jet(t)[0]` and `jet(t)[1]`.
+pub trait Reference<T: Scalar>: Signal<T> {
+    /// (r, ṙ, r̈, r⁽³⁾, r⁽⁴⁾) at t.
+    fn jet(&self, t: T) -> [T; 5];
+}
+
+impl<T: Scalar, R: Reference<T> + ?Sized> Reference<T> for Box<R> {
+    #[inline]
+    fn jet(&self, t: T) -> [T; 5] {
+        (**self).jet(t)
+    }
+}
+
 /// w = 0.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -46,7 +66,7 @@ impl<T: Scalar> Signal<T> for Zero {
     }
 }
 
-/// w = c.
+/// w = c: a constant disturbance, or as a [`Reference`] a set point r = c.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound(
     deserialize = "T: Scalar + Deserialize<'de>",
@@ -57,6 +77,9 @@ pub struct Constant<T> {
     /// The value c.
     pub value: T,
 }
+
+/// The set point r = value: the [`Constant`] signal, used as a reference.
+pub type ConstantReference<T> = Constant<T>;
 
 impl<T: Scalar> Signal<T> for Constant<T> {
     #[inline]
@@ -75,7 +98,78 @@ impl<T: Scalar> Signal<T> for Constant<T> {
     }
 }
 
-/// w = a sin(ω t + φ) + offset (the paper's w_u = sin t).
+impl<T: Scalar> Reference<T> for Constant<T> {
+    #[inline]
+    fn jet(&self, _t: T) -> [T; 5] {
+        [self.value, T::zero(), T::zero(), T::zero(), T::zero()]
+    }
+}
+
+/// a sin(ω t + φ): the one sinusoid behind every sine disturbance and reference
+/// ([`Sine`], [`SumOfSines`], [`BandLimitedNoise`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    deserialize = "T: Scalar + Deserialize<'de>",
+    serialize = "T: Serialize"
+))]
+#[serde(deny_unknown_fields)]
+pub struct Sinusoid<T> {
+    /// Amplitude a.
+    pub amplitude: T,
+    /// Angular frequency ω in rad/s.
+    pub frequency: T,
+    /// Phase φ in rad.
+    #[serde(default = "zero_f")]
+    pub phase: T,
+}
+
+fn zero_f<T: Scalar>() -> T {
+    T::zero()
+}
+
+impl<T: Scalar> Sinusoid<T> {
+    /// The k-th time derivative: a ωᵏ sin(ω t + φ + k π/2).
+    #[inline]
+    pub fn derivative_of_order(&self, t: T, k: u32) -> T {
+        let arg = self.frequency * t + self.phase;
+        let scale = self.amplitude * self.frequency.powi(k as i32);
+        match k % 4 {
+            0 => scale * arg.sin(),
+            1 => scale * arg.cos(),
+            2 => -scale * arg.sin(),
+            _ => -scale * arg.cos(),
+        }
+    }
+}
+
+impl<T: Scalar> Signal<T> for Sinusoid<T> {
+    #[inline]
+    fn value(&self, t: T) -> T {
+        self.derivative_of_order(t, 0)
+    }
+    #[inline]
+    fn derivative(&self, t: T) -> T {
+        self.derivative_of_order(t, 1)
+    }
+    fn bound(&self) -> T {
+        self.amplitude.abs()
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        finite(&format!("{what}.amplitude"), self.amplitude)?;
+        finite(&format!("{what}.frequency"), self.frequency)?;
+        finite(&format!("{what}.phase"), self.phase)
+    }
+}
+
+impl<T: Scalar> Reference<T> for Sinusoid<T> {
+    #[inline]
+    fn jet(&self, t: T) -> [T; 5] {
+        core::array::from_fn(|k| self.derivative_of_order(t, k as u32))
+    }
+}
+
+/// w = a sin(ω t + φ) + offset: a [`Sinusoid`] plus an offset. As a disturbance it is the
+/// paper's w_u = sin t; as a reference, \[64\] is [`Sine::paper`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound(
     deserialize = "T: Scalar + Deserialize<'de>",
@@ -95,26 +189,120 @@ pub struct Sine<T> {
     pub offset: T,
 }
 
-impl<T: Scalar> Signal<T> for Sine<T> {
+/// The sine reference r = a sin(ω t + φ) + offset: the [`Sine`] signal, used as a
+/// reference.
+pub type SineReference<T> = Sine<T>;
+
+impl<T: Scalar> Sine<T> {
+    /// The paper's reference \[64\]: q_d = sin 3t (docs/method.md §8).
+    pub fn paper() -> Self {
+        Sine {
+            amplitude: T::one(),
+            frequency: lit(3.0),
+            phase: T::zero(),
+            offset: T::zero(),
+        }
+    }
+
+    /// The sinusoid a sin(ω t + φ), without the offset.
     #[inline]
-    fn value(&self, t: T) -> T {
-        self.amplitude * (self.frequency * t + self.phase).sin() + self.offset
-    }
-    #[inline]
-    fn derivative(&self, t: T) -> T {
-        self.amplitude * self.frequency * (self.frequency * t + self.phase).cos()
-    }
-    fn bound(&self) -> T {
-        self.amplitude.abs() + self.offset.abs()
-    }
-    fn validate(&self, what: &str) -> Result<()> {
+    pub fn sinusoid(&self) -> Sinusoid<T> {
         Sinusoid {
             amplitude: self.amplitude,
             frequency: self.frequency,
             phase: self.phase,
         }
-        .validate(what)?;
+    }
+}
+
+impl<T: Scalar> Signal<T> for Sine<T> {
+    #[inline]
+    fn value(&self, t: T) -> T {
+        self.sinusoid().value(t) + self.offset
+    }
+    #[inline]
+    fn derivative(&self, t: T) -> T {
+        self.sinusoid().derivative(t)
+    }
+    fn bound(&self) -> T {
+        self.amplitude.abs() + self.offset.abs()
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        self.sinusoid().validate(what)?;
         finite(&format!("{what}.offset"), self.offset)
+    }
+}
+
+impl<T: Scalar> Reference<T> for Sine<T> {
+    #[inline]
+    fn jet(&self, t: T) -> [T; 5] {
+        let mut jet = self.sinusoid().jet(t);
+        jet[0] += self.offset;
+        jet
+    }
+}
+
+/// r = Σ aᵢ sin(ωᵢ t + φᵢ) + offset, a sum of [`Sinusoid`]s; the paper's \[65\] is
+/// [`SumOfSines::paper`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound(
+    deserialize = "T: Scalar + Deserialize<'de>",
+    serialize = "T: Serialize"
+))]
+#[serde(deny_unknown_fields)]
+pub struct SumOfSines<T> {
+    /// The terms.
+    pub terms: Vec<Sinusoid<T>>,
+    /// Constant offset.
+    #[serde(default = "zero_f")]
+    pub offset: T,
+}
+
+impl<T: Scalar> SumOfSines<T> {
+    /// The paper's reference \[65\]: q_d = π sin 2t + 1.5 sin 3t + 2 sin 5t.
+    pub fn paper() -> Self {
+        let term = |a: T, w: f64| Sinusoid {
+            amplitude: a,
+            frequency: lit(w),
+            phase: T::zero(),
+        };
+        SumOfSines {
+            terms: vec![term(T::pi(), 2.0), term(lit(1.5), 3.0), term(lit(2.0), 5.0)],
+            offset: T::zero(),
+        }
+    }
+}
+
+impl<T: Scalar> Signal<T> for SumOfSines<T> {
+    #[inline]
+    fn value(&self, t: T) -> T {
+        total(self.terms.iter().map(|s| s.value(t))) + self.offset
+    }
+    #[inline]
+    fn derivative(&self, t: T) -> T {
+        total(self.terms.iter().map(|s| s.derivative(t)))
+    }
+    fn bound(&self) -> T {
+        total(self.terms.iter().map(Signal::bound)) + self.offset.abs()
+    }
+    fn validate(&self, what: &str) -> Result<()> {
+        for (i, s) in self.terms.iter().enumerate() {
+            s.validate(&format!("{what}.terms[{i}]"))?;
+        }
+        finite(&format!("{what}.offset"), self.offset)
+    }
+}
+
+impl<T: Scalar> Reference<T> for SumOfSines<T> {
+    fn jet(&self, t: T) -> [T; 5] {
+        let mut jet = [T::zero(); 5];
+        for s in &self.terms {
+            for (slot, d) in jet.iter_mut().zip(s.jet(t)) {
+                *slot += d;
+            }
+        }
+        jet[0] += self.offset;
+        jet
     }
 }
 
@@ -217,16 +405,14 @@ pub struct SignalSum<T> {
 impl<T: Scalar> Signal<T> for SignalSum<T> {
     #[inline]
     fn value(&self, t: T) -> T {
-        self.terms.iter().fold(T::zero(), |acc, w| acc + w.value(t))
+        total(self.terms.iter().map(|w| w.value(t)))
     }
     #[inline]
     fn derivative(&self, t: T) -> T {
-        self.terms
-            .iter()
-            .fold(T::zero(), |acc, w| acc + w.derivative(t))
+        total(self.terms.iter().map(|w| w.derivative(t)))
     }
     fn bound(&self) -> T {
-        self.terms.iter().fold(T::zero(), |acc, w| acc + w.bound())
+        total(self.terms.iter().map(|w| w.bound()))
     }
     fn validate(&self, what: &str) -> Result<()> {
         self.terms
@@ -288,46 +474,10 @@ impl<T: Scalar, W: Signal<T>, const K: usize> VectorSignal<T, K> for [W; K] {
     }
 }
 
-/// a sin(ω t + φ): the building block of sine disturbances and references.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound(
-    deserialize = "T: Scalar + Deserialize<'de>",
-    serialize = "T: Serialize"
-))]
-#[serde(deny_unknown_fields)]
-pub struct Sinusoid<T> {
-    /// Amplitude a.
-    pub amplitude: T,
-    /// Angular frequency ω in rad/s.
-    pub frequency: T,
-    /// Phase φ in rad.
-    #[serde(default = "zero_f")]
-    pub phase: T,
-}
-
-fn zero_f<T: Scalar>() -> T {
-    T::zero()
-}
-
-impl<T: Scalar> Sinusoid<T> {
-    /// The k-th time derivative: a ωᵏ sin(ω t + φ + k π/2).
-    #[inline]
-    pub fn derivative_of_order(&self, t: T, k: u32) -> T {
-        let arg = self.frequency * t + self.phase;
-        let scale = self.amplitude * self.frequency.powi(k as i32);
-        match k % 4 {
-            0 => scale * arg.sin(),
-            1 => scale * arg.cos(),
-            2 => -scale * arg.sin(),
-            _ => -scale * arg.cos(),
-        }
-    }
-
-    fn validate(&self, what: &str) -> Result<()> {
-        finite(&format!("{what}.amplitude"), self.amplitude)?;
-        finite(&format!("{what}.frequency"), self.frequency)?;
-        finite(&format!("{what}.phase"), self.phase)
-    }
+/// The sum of the terms in order, from zero (0 + t₁ + t₂ + …).
+#[inline]
+fn total<T: Scalar>(terms: impl Iterator<Item = T>) -> T {
+    terms.fold(T::zero(), |acc, v| acc + v)
 }
 
 fn finite<T: Scalar>(name: &str, v: T) -> Result<()> {
@@ -335,155 +485,6 @@ fn finite<T: Scalar>(name: &str, v: T) -> Result<()> {
         Ok(())
     } else {
         Err(Error::invalid(name, crate::scalar::to_f64(v), "finite"))
-    }
-}
-
-/// A smooth reference r(t) with derivatives up to order 4.
-pub trait Reference<T: Scalar> {
-    /// (r, ṙ, r̈, r⁽³⁾, r⁽⁴⁾) at t.
-    fn jet(&self, t: T) -> [T; 5];
-    /// Checks every parameter is usable; `what` names the reference in messages.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] naming the field.
-    fn validate(&self, _what: &str) -> Result<()> {
-        Ok(())
-    }
-}
-
-impl<T: Scalar, R: Reference<T> + ?Sized> Reference<T> for Box<R> {
-    #[inline]
-    fn jet(&self, t: T) -> [T; 5] {
-        (**self).jet(t)
-    }
-    fn validate(&self, what: &str) -> Result<()> {
-        (**self).validate(what)
-    }
-}
-
-/// r = value: a set point.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound(
-    deserialize = "T: Scalar + Deserialize<'de>",
-    serialize = "T: Serialize"
-))]
-#[serde(deny_unknown_fields)]
-pub struct ConstantReference<T> {
-    /// The set point.
-    pub value: T,
-}
-
-impl<T: Scalar> Reference<T> for ConstantReference<T> {
-    fn jet(&self, _t: T) -> [T; 5] {
-        [self.value, T::zero(), T::zero(), T::zero(), T::zero()]
-    }
-    fn validate(&self, what: &str) -> Result<()> {
-        finite(&format!("{what}.value"), self.value)
-    }
-}
-
-/// r = a sin(ω t + φ) + offset; the paper's \[64\] is [`SineReference::paper`].
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound(
-    deserialize = "T: Scalar + Deserialize<'de>",
-    serialize = "T: Serialize"
-))]
-#[serde(deny_unknown_fields)]
-pub struct SineReference<T> {
-    /// Amplitude a.
-    pub amplitude: T,
-    /// Angular frequency ω (rad/s).
-    pub frequency: T,
-    /// Phase φ (rad).
-    #[serde(default = "zero_f")]
-    pub phase: T,
-    /// Constant offset.
-    #[serde(default = "zero_f")]
-    pub offset: T,
-}
-
-impl<T: Scalar> SineReference<T> {
-    /// The paper's reference \[64\]: q_d = sin 3t.
-    pub fn paper() -> Self {
-        SineReference {
-            amplitude: T::one(),
-            frequency: lit(3.0),
-            phase: T::zero(),
-            offset: T::zero(),
-        }
-    }
-
-    fn sinusoid(&self) -> Sinusoid<T> {
-        Sinusoid {
-            amplitude: self.amplitude,
-            frequency: self.frequency,
-            phase: self.phase,
-        }
-    }
-}
-
-impl<T: Scalar> Reference<T> for SineReference<T> {
-    fn jet(&self, t: T) -> [T; 5] {
-        let s = self.sinusoid();
-        let mut jet = [T::zero(); 5];
-        for (k, slot) in jet.iter_mut().enumerate() {
-            *slot = s.derivative_of_order(t, k as u32);
-        }
-        jet[0] += self.offset;
-        jet
-    }
-    fn validate(&self, what: &str) -> Result<()> {
-        self.sinusoid().validate(what)?;
-        finite(&format!("{what}.offset"), self.offset)
-    }
-}
-
-/// r = Σ aᵢ sin(ωᵢ t + φᵢ) + offset; the paper's \[65\] is [`SumOfSines::paper`].
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound(
-    deserialize = "T: Scalar + Deserialize<'de>",
-    serialize = "T: Serialize"
-))]
-#[serde(deny_unknown_fields)]
-pub struct SumOfSines<T> {
-    /// The terms.
-    pub terms: Vec<Sinusoid<T>>,
-    /// Constant offset.
-    #[serde(default = "zero_f")]
-    pub offset: T,
-}
-
-impl<T: Scalar> SumOfSines<T> {
-    /// The paper's reference \[65\]: q_d = π sin 2t + 1.5 sin 3t + 2 sin 5t.
-    pub fn paper() -> Self {
-        let term = |a: T, w: f64| Sinusoid {
-            amplitude: a,
-            frequency: lit(w),
-            phase: T::zero(),
-        };
-        SumOfSines {
-            terms: vec![term(T::pi(), 2.0), term(lit(1.5), 3.0), term(lit(2.0), 5.0)],
-            offset: T::zero(),
-        }
-    }
-}
-
-impl<T: Scalar> Reference<T> for SumOfSines<T> {
-    fn jet(&self, t: T) -> [T; 5] {
-        let mut jet = [T::zero(); 5];
-        for s in &self.terms {
-            for (k, slot) in jet.iter_mut().enumerate() {
-                *slot += s.derivative_of_order(t, k as u32);
-            }
-        }
-        jet[0] += self.offset;
-        jet
-    }
-    fn validate(&self, what: &str) -> Result<()> {
-        for (i, s) in self.terms.iter().enumerate() {
-            s.validate(&format!("{what}.terms[{i}]"))?;
-        }
-        finite(&format!("{what}.offset"), self.offset)
     }
 }
 
@@ -600,17 +601,6 @@ pub struct BandLimitedNoiseParams<T> {
     pub components: usize,
 }
 
-/// One sinusoid c sin(ω t + φ) of a [`BandLimitedNoise`] (before the amplitude a).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct NoiseTerm<T> {
-    /// Angular frequency ω (rad/s).
-    pub frequency: T,
-    /// Phase φ (rad).
-    pub phase: T,
-    /// Weight c = 1/√n.
-    pub weight: T,
-}
-
 /// Deterministic band-limited noise: a sum of n sinusoids below the cut-off ω_c,
 ///
 /// ```text
@@ -642,7 +632,8 @@ pub struct NoiseTerm<T> {
 #[serde(from = "BandLimitedNoiseParams<T>", into = "BandLimitedNoiseParams<T>")]
 pub struct BandLimitedNoise<T: Scalar> {
     params: BandLimitedNoiseParams<T>,
-    terms: Vec<NoiseTerm<T>>,
+    /// The sinusoids c sin(ω_i t + φ_i), c = 1/√n (before the amplitude a).
+    terms: Vec<Sinusoid<T>>,
 }
 
 /// One step of splitmix64 (Steele, Lea and Flood 2014): advances `state` and returns
@@ -678,10 +669,10 @@ impl<T: Scalar> BandLimitedNoise<T> {
                 .map(|i| {
                     let u = unit_interval(&mut state);
                     let v = unit_interval(&mut state);
-                    NoiseTerm {
+                    Sinusoid {
+                        amplitude: weight,
                         frequency: lit(bin * (i as f64 - 0.5 + 0.5 * (u - 0.5))),
                         phase: lit(2.0 * core::f64::consts::PI * v),
-                        weight,
                     }
                 })
                 .collect()
@@ -696,8 +687,9 @@ impl<T: Scalar> BandLimitedNoise<T> {
         &self.params
     }
 
-    /// The sinusoids (frequency, phase, weight), in increasing frequency.
-    pub fn terms(&self) -> &[NoiseTerm<T>] {
+    /// The sinusoids c sin(ω_i t + φ_i) (amplitude c = 1/√n, before the amplitude a), in
+    /// increasing frequency.
+    pub fn terms(&self) -> &[Sinusoid<T>] {
         &self.terms
     }
 }
@@ -717,24 +709,14 @@ impl<T: Scalar> From<BandLimitedNoise<T>> for BandLimitedNoiseParams<T> {
 impl<T: Scalar> Signal<T> for BandLimitedNoise<T> {
     #[inline]
     fn value(&self, t: T) -> T {
-        let sum = self.terms.iter().fold(T::zero(), |acc, term| {
-            acc + term.weight * (term.frequency * t + term.phase).sin()
-        });
-        self.params.amplitude * sum
+        self.params.amplitude * total(self.terms.iter().map(|s| s.value(t)))
     }
     #[inline]
     fn derivative(&self, t: T) -> T {
-        let sum = self.terms.iter().fold(T::zero(), |acc, term| {
-            acc + term.weight * term.frequency * (term.frequency * t + term.phase).cos()
-        });
-        self.params.amplitude * sum
+        self.params.amplitude * total(self.terms.iter().map(|s| s.derivative(t)))
     }
     fn bound(&self) -> T {
-        let total = self
-            .terms
-            .iter()
-            .fold(T::zero(), |acc, term| acc + term.weight.abs());
-        self.params.amplitude.abs() * total
+        self.params.amplitude.abs() * total(self.terms.iter().map(Signal::bound))
     }
     fn validate(&self, what: &str) -> Result<()> {
         finite(&format!("{what}.amplitude"), self.params.amplitude)?;
@@ -780,12 +762,22 @@ mod tests {
     #[test]
     fn reference_derivatives_match_finite_differences() {
         let sum = SumOfSines::<f64>::paper();
-        let sine = SineReference::<f64>::paper();
-        let refs: [&dyn Reference<f64>; 2] = [&sum, &sine];
+        let sine = Sine::<f64>::paper();
+        let shifted = Sine {
+            phase: 0.4,
+            offset: -0.3,
+            ..sine
+        };
+        let wave = shifted.sinusoid();
+        let set_point = Constant { value: 0.5 };
+        let refs: [&dyn Reference<f64>; 5] = [&sum, &sine, &shifted, &wave, &set_point];
         let h = 1e-4;
         for r in refs {
             for &t in &[0.0, 0.37, 2.0] {
                 let j = r.jet(t);
+                // A reference is a signal: its value and derivative are the jet's first two.
+                assert_eq!((r.value(t), r.derivative(t)), (j[0], j[1]), "t={t}");
+                assert!(j[0].abs() <= r.bound());
                 let (jp, jm) = (r.jet(t + h), r.jet(t - h));
                 for k in 0..4 {
                     let fd = (jp[k] - jm[k]) / (2.0 * h);
@@ -799,10 +791,17 @@ mod tests {
         // q̇_d(0) = 2π + 4.5 + 10 by hand; sin 3t has q⁽⁴⁾_d(t) = 81 sin 3t.
         assert!((sum.jet(0.0)[1] - (2.0 * std::f64::consts::PI + 4.5 + 10.0)).abs() < 1e-12);
         assert!((sine.jet(0.2)[4] - 81.0 * 0.6_f64.sin()).abs() < 1e-12);
-        assert_eq!(
-            ConstantReference { value: 0.5 }.jet(3.0),
-            [0.5, 0.0, 0.0, 0.0, 0.0]
-        );
+        assert_eq!(set_point.jet(3.0), [0.5, 0.0, 0.0, 0.0, 0.0]);
+        // sin(3t + 0.4) − 0.3 by hand; bound 1 + 0.3; π + 1.5 + 2 for [65].
+        assert!((shifted.value(0.1) - (0.7_f64.sin() - 0.3)).abs() < 1e-15);
+        assert_eq!(shifted.bound(), 1.3);
+        assert!((sum.bound() - (std::f64::consts::PI + 3.5)).abs() < 1e-15);
+        let bad = Sine {
+            offset: f64::NAN,
+            ..sine
+        };
+        let e = Signal::<f64>::validate(&bad, "reference").unwrap_err();
+        assert!(e.to_string().contains("reference.offset"), "{e}");
     }
 
     #[test]

@@ -8,8 +8,8 @@ pub mod underactuated;
 
 use ismh::sim::signal::{BandLimitedNoise, BandLimitedNoiseParams, Chirp};
 use ismh::{
-    BoxedSignal, Constant, ConstantReference, Error, Reference, Result, SignalSum, Sine,
-    SineReference, Square, Step, SumOfSines, SwitchingFunction, Zero,
+    BoxedSignal, Constant, Error, Reference, Result, Signal, SignalSum, Sine, Square, Step,
+    SumOfSines, SwitchingFunction, Zero,
 };
 use serde::{Deserialize, Serialize};
 
@@ -32,6 +32,8 @@ pub fn reference_for(
 
 // ---------------------------------------------------------------- references
 
+// A reference is a signal with derivatives up to order 4: the constant and the sine are
+// the same types as the disturbances of those names, registered under both kinds.
 macro_rules! reference_plugin {
     ($ty:ty, $name:literal, $summary:literal, $example:expr) => {
         plugin! {
@@ -40,7 +42,7 @@ macro_rules! reference_plugin {
             example: $example,
             {
                 fn build(&self) -> Result<Box<dyn Reference<f64> + Send + Sync>> {
-                    Reference::validate(self, "reference")?;
+                    Signal::<f64>::validate(self, "reference")?;
                     Ok(Box::new(self.clone()))
                 }
             }
@@ -49,16 +51,16 @@ macro_rules! reference_plugin {
 }
 
 reference_plugin!(
-    ConstantReference<f64>,
+    Constant<f64>,
     "constant",
     "set point r = value",
-    ConstantReference { value: 0.5 }
+    Constant { value: 0.5 }
 );
 reference_plugin!(
-    SineReference<f64>,
+    Sine<f64>,
     "sine",
     "r = amplitude sin(frequency t + phase) + offset ([64] is sin 3t)",
-    SineReference::<f64>::paper()
+    Sine::<f64>::paper()
 );
 reference_plugin!(
     SumOfSines<f64>,
@@ -77,7 +79,7 @@ macro_rules! signal_plugin {
             example: $example,
             {
                 fn build(&self) -> Result<BoxedSignal<f64>> {
-                    ismh::Signal::<f64>::validate(self, $name)?;
+                    Signal::<f64>::validate(self, $name)?;
                     Ok(Box::new(self.clone()))
                 }
             }
