@@ -32,6 +32,8 @@ use ismh::{lit, AffineSystem, Error, Result, Scalar};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
+use crate::flexible_joint::JOINT_STATE_NAMES;
+
 /// Serde for `[T; N]` with a const-generic `N` (serde's own array impls stop at fixed
 /// sizes): written as a sequence, read back with a length check.
 pub mod serde_array {
@@ -198,24 +200,17 @@ impl<T: Scalar, const N: usize, const S: usize> FlexibleArm<T, N, S> {
 
     /// K = diag(kᵢ).
     pub fn stiffness_matrix(&self) -> SMatrix<T, N, N> {
-        SMatrix::from_fn(|i, j| {
-            if i == j {
-                self.links[i].stiffness
-            } else {
-                T::zero()
-            }
-        })
+        self.diagonal(|link| link.stiffness)
     }
 
     /// J = diag(Jᵢ).
     pub fn rotor_inertia_matrix(&self) -> SMatrix<T, N, N> {
-        SMatrix::from_fn(|i, j| {
-            if i == j {
-                self.links[i].rotor_inertia
-            } else {
-                T::zero()
-            }
-        })
+        self.diagonal(|link| link.rotor_inertia)
+    }
+
+    /// diag(f(link₁), …, f(linkₙ)).
+    fn diagonal(&self, f: impl Fn(&ArmLink<T>) -> T) -> SMatrix<T, N, N> {
+        SMatrix::from_diagonal(&SVector::from_fn(|i, _| f(&self.links[i])))
     }
 
     /// Recursive Newton–Euler for the planar chain: the joint torques
@@ -394,8 +389,7 @@ impl<T: Scalar, const N: usize, const S: usize> AffineSystem<T, S, N, N> for Fle
     }
 
     fn state_name(&self, i: usize) -> String {
-        let block = ["q", "q_dot", "theta", "theta_dot"];
-        match block.get(i / N.max(1)) {
+        match JOINT_STATE_NAMES.get(i / N.max(1)) {
             Some(name) => format!("{name}_{}", i % N.max(1) + 1),
             None => format!("x{}", i + 1),
         }

@@ -23,5 +23,5 @@ pub mod varying_stiffness;
 
 pub use cart_pole::{CartPole, CartPoleParameters, CartPoleSystem};
 pub use flexible_arm::{ArmLink, FlexibleArm, FlexibleArm2};
-pub use flexible_joint::{FjrParameters, FlexibleJointRobot};
+pub use flexible_joint::{FjrConstants, FjrParameters, FlexibleJoint, FlexibleJointRobot};
 pub use varying_stiffness::{FlexibleJointVaryingStiffness, VaryingStiffnessParameters};

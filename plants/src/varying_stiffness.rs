@@ -8,12 +8,13 @@
 //!
 //! State X = (q, q̇, θ, θ̇): f(X, t) = (q̇, (−g sin q − k(t)(q−θ))/m, θ̇, k(t)(q−θ)/J),
 //! B = (0, 0, 0, 1/J), B⊥ = (0, 1/m, 0, 0). The time dependence is in the drift; the
-//! input and disturbance channels of this plant do not depend on t.
+//! input and disturbance channels of this plant do not depend on t. The equations are
+//! those of [`FlexibleJoint`], evaluated with k = k(t).
 
-use ismh::{lit, AffineSystem, Error, Result, Scalar};
-use nalgebra::{SMatrix, SVector, Vector4};
+use ismh::{lit, Error, Result, Scalar};
 use serde::{Deserialize, Serialize};
 
+use crate::flexible_joint::{FjrConstants, FlexibleJoint};
 use crate::FjrParameters;
 
 /// Constants of the varying-stiffness FJR (`k` is the mean stiffness k0).
@@ -111,63 +112,26 @@ impl<T: Scalar> Default for VaryingStiffnessParameters<T> {
     }
 }
 
-/// The FJR with stiffness k(t) (module docs).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(transparent)]
-pub struct FlexibleJointVaryingStiffness<T> {
-    /// Constants.
-    pub params: VaryingStiffnessParameters<T>,
-}
+/// The FJR with stiffness k(t) (module docs): [`FlexibleJoint`] with these constants.
+pub type FlexibleJointVaryingStiffness<T> = FlexibleJoint<VaryingStiffnessParameters<T>>;
 
-impl<T: Scalar> FlexibleJointVaryingStiffness<T> {
-    /// A plant with validated parameters.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] for an invalid constant.
-    pub fn new(params: VaryingStiffnessParameters<T>) -> Result<Self> {
-        params.validate("plant")?;
-        Ok(FlexibleJointVaryingStiffness { params })
-    }
+impl<T: Scalar> FjrConstants for VaryingStiffnessParameters<T> {
+    type Scalar = T;
+    /// The assembled form f + B(u + w_m) + B⊥ w_u.
+    const SOLVED_FORM: bool = false;
 
-    /// The total energy ½m q̇² + ½J θ̇² + ½k(t)(q − θ)² − g cos q; along the motion
-    /// Ė = q̇ w_u + θ̇ (τ + w_m) + ½k̇(t)(q − θ)² (the spring's explicit time dependence).
-    pub fn energy(&self, x: &SVector<T, 4>, t: T) -> T {
-        let p = &self.params;
-        let half = lit::<T>(0.5);
-        let stretch = x[0] - x[2];
-        half * p.m * x[1] * x[1]
-            + half * p.j * x[3] * x[3]
-            + half * p.stiffness(t) * stretch * stretch
-            - p.g * x[0].cos()
-    }
-}
-
-impl<T: Scalar> AffineSystem<T, 4, 1, 1> for FlexibleJointVaryingStiffness<T> {
     #[inline]
-    fn drift(&self, x: &SVector<T, 4>, t: T) -> SVector<T, 4> {
-        let p = &self.params;
-        let spring = p.stiffness(t) * (x[0] - x[2]);
-        Vector4::new(x[1], (-p.g * x[0].sin() - spring) / p.m, x[3], spring / p.j)
+    fn mean(&self) -> FjrParameters<T> {
+        VaryingStiffnessParameters::mean(self)
     }
 
     #[inline]
-    fn input_matrix(&self, _x: &SVector<T, 4>, _t: T) -> SMatrix<T, 4, 1> {
-        Vector4::new(T::zero(), T::zero(), T::zero(), T::one() / self.params.j)
+    fn stiffness(&self, t: T) -> T {
+        VaryingStiffnessParameters::stiffness(self, t)
     }
 
-    #[inline]
-    fn unmatched_matrix(&self, _x: &SVector<T, 4>, _t: T) -> SMatrix<T, 4, 1> {
-        Vector4::new(T::zero(), T::one() / self.params.m, T::zero(), T::zero())
-    }
-
-    fn state_name(&self, i: usize) -> String {
-        ["q", "q_dot", "theta", "theta_dot"]
-            .get(i)
-            .map_or_else(|| format!("x{}", i + 1), |s| s.to_string())
-    }
-
-    fn input_name(&self, _i: usize) -> String {
-        "tau".into()
+    fn validate(&self, prefix: &str) -> Result<()> {
+        VaryingStiffnessParameters::validate(self, prefix)
     }
 }
 
