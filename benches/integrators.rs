@@ -5,12 +5,13 @@
 //! Bench ids: `ode_<problem>/<method>/<h or tol>`, e.g. `ode_oscillator/rk4/h=1e-3`,
 //! `ode_oscillator/dopri5/tol=1e-8` (Dopri5 with rtol = atol = tol).
 
+#[macro_use]
 mod common;
 mod problems;
 
 use std::hint::black_box;
 
-use criterion::{criterion_main, BenchmarkId, Criterion};
+use criterion::{BenchmarkId, Criterion};
 use ismh::{integrate, Integrator, StepStats};
 use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
 use problems::Problem;
@@ -63,12 +64,4 @@ fn integrators(c: &mut Criterion<common::Clock>) {
     problem(c, &problems::GAUSSIAN);
 }
 
-/// The generated group function lives in a private module (it has no doc comment).
-mod group {
-    criterion::criterion_group! {
-        name = benches;
-        config = super::common::fast_config();
-        targets = super::integrators
-    }
-}
-criterion_main!(group::benches);
+bench_main!(fast_config; integrators);

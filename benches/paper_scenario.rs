@@ -14,25 +14,16 @@
 //! * `paper_sim1/dopri5_sampled/{ismh,cao_xu}` — Dopri5 (rtol 1e-6, atol 1e-8) with the
 //!   controller sampled at 1e-4 s (zero-order hold).
 
+#[macro_use]
 mod common;
 mod floor;
 
 use std::hint::black_box;
 
-use criterion::{criterion_main, BenchmarkId, Criterion};
-use ismh::ControllerMode;
-use ismh_integrators::{Dopri5, Rk4};
-use ismh_suite::paper::study::{
-    paper_matched, paper_unmatched, simulate_fjr, PaperSimulation, RunSettings,
-};
-use ismh_suite::scenario::integrator::IntegratorSpec;
-use ismh_suite::scenario::scenario::Scenario;
-
-const STEP: f64 = 1e-5;
-
-fn rk4() -> Rk4 {
-    Rk4::new(STEP).expect("valid step")
-}
+use criterion::{BenchmarkGroup, BenchmarkId, Criterion};
+use ismh::{Controller, ControllerMode};
+use ismh_integrators::Dopri5;
+use ismh_suite::paper::study::PaperSimulation;
 
 fn dopri5() -> Dopri5 {
     Dopri5::new(1e-6, 1e-8)
@@ -41,33 +32,24 @@ fn dopri5() -> Dopri5 {
 }
 
 fn file_run(name: &str, horizon: f64) -> ismh_suite::scenario::dynrun::DynRun {
-    let mut scenario = Scenario::load(&common::scenario_path(name)).expect("scenario loads");
-    scenario.simulation.end = horizon;
-    let run = scenario.run(None).expect("scenario runs");
-    assert!(run.failure.is_none(), "{:?}", run.failure);
-    run
-}
-
-fn settings(horizon: f64) -> RunSettings {
-    RunSettings {
-        horizon,
-        integrator: IntegratorSpec::Rk4(ismh_suite::integrators::Rk4 { step: STEP }),
-        ..RunSettings::default()
-    }
+    common::file_run(name, horizon).expect("scenario runs")
 }
 
 /// The three paths compute the same run: checked once before timing.
 fn check_paths_agree(horizon: f64) {
-    let static_run = common::simulator(common::ismh(), rk4(), ControllerMode::Continuous, horizon)
-        .run()
-        .expect("static run");
+    let static_run = common::simulator(
+        common::ismh(),
+        common::rk4(),
+        ControllerMode::Continuous,
+        horizon,
+    )
+    .run()
+    .expect("static run");
     let file = file_run("paper_sim1_ismh", horizon);
     let sim = PaperSimulation::One;
-    let paper = simulate_fjr(
+    let paper = common::simulate_paper(
         sim.ismh().build(sim.reference()).expect("gains"),
-        paper_matched(),
-        paper_unmatched(),
-        &settings(horizon),
+        &common::rk4_settings(horizon),
     )
     .expect("paper run");
     assert_eq!(static_run.metrics, file.metrics, "file-driven path differs");
@@ -81,87 +63,72 @@ fn paper_sim1(c: &mut Criterion<common::Clock>) {
     group.sampling_mode(common::SLOW_SAMPLING);
 
     group.bench_function(BenchmarkId::new("rk4_floor", "ismh"), |b| {
-        b.iter(|| floor::simulate(black_box(horizon), STEP, 1e-3).expect("finite"))
+        b.iter(|| floor::simulate(black_box(horizon), common::STEP, 1e-3).expect("finite"))
     });
     group.bench_function(BenchmarkId::new("rk4_floor_framework_grid", "ismh"), |b| {
         b.iter(|| {
-            floor::simulate_on(floor::Grid::LandOnOutputs, black_box(horizon), STEP, 1e-3)
-                .expect("finite")
-        })
-    });
-    group.bench_function(BenchmarkId::new("rk4_static", "ismh"), |b| {
-        b.iter(|| {
-            common::simulator(common::ismh(), rk4(), ControllerMode::Continuous, horizon)
-                .run()
-                .expect("run")
-        })
-    });
-    group.bench_function(BenchmarkId::new("rk4_static", "cao_xu"), |b| {
-        b.iter(|| {
-            common::simulator(common::cao_xu(), rk4(), ControllerMode::Continuous, horizon)
-                .run()
-                .expect("run")
+            floor::simulate_on(
+                floor::Grid::LandOnOutputs,
+                black_box(horizon),
+                common::STEP,
+                1e-3,
+            )
+            .expect("finite")
         })
     });
 
     let sim = PaperSimulation::One;
-    let run_settings = settings(horizon);
-    group.bench_function(BenchmarkId::new("rk4_simulate_fjr", "ismh"), |b| {
-        b.iter(|| {
-            let controller = sim.ismh().build(sim.reference()).expect("gains");
-            simulate_fjr(
-                controller,
-                paper_matched(),
-                paper_unmatched(),
-                &run_settings,
-            )
-            .expect("run")
-        })
+    controller_paths(&mut group, "ismh", horizon, common::ismh, || {
+        sim.ismh().build(sim.reference()).expect("gains")
     });
-    group.bench_function(BenchmarkId::new("rk4_simulate_fjr", "cao_xu"), |b| {
-        b.iter(|| {
-            let controller = sim.cao_xu().build(sim.reference()).expect("gains");
-            simulate_fjr(
-                controller,
-                paper_matched(),
-                paper_unmatched(),
-                &run_settings,
-            )
-            .expect("run")
-        })
-    });
-
-    for name in ["ismh", "cao_xu"] {
-        let file = format!("paper_sim1_{name}");
-        group.bench_function(BenchmarkId::new("rk4_file", name), |b| {
-            b.iter(|| file_run(&file, horizon))
-        });
-    }
-
-    let sampled = ControllerMode::Sampled { period: 1e-4 };
-    group.bench_function(BenchmarkId::new("dopri5_sampled", "ismh"), |b| {
-        b.iter(|| {
-            common::simulator(common::ismh(), dopri5(), sampled, horizon)
-                .run()
-                .expect("run")
-        })
-    });
-    group.bench_function(BenchmarkId::new("dopri5_sampled", "cao_xu"), |b| {
-        b.iter(|| {
-            common::simulator(common::cao_xu(), dopri5(), sampled, horizon)
-                .run()
-                .expect("run")
-        })
+    controller_paths(&mut group, "cao_xu", horizon, common::cao_xu, || {
+        sim.cao_xu().build(sim.reference()).expect("gains")
     });
     group.finish();
 }
 
-/// The generated group function lives in a private module (it has no doc comment).
-mod group {
-    criterion::criterion_group! {
-        name = benches;
-        config = super::common::slow_config();
-        targets = super::paper_sim1
-    }
+/// The benches of one controller on every path: `rk4_static` (built by `statically`, all
+/// types static), `rk4_simulate_fjr` (built by `boxed`, with the paper's boxed
+/// reference), `rk4_file` and `dopri5_sampled`; each builds its controller inside the
+/// timed call, as a run does.
+fn controller_paths<C, D>(
+    group: &mut BenchmarkGroup<'_, common::Clock>,
+    name: &str,
+    horizon: f64,
+    statically: impl Fn() -> C,
+    boxed: impl Fn() -> D,
+) where
+    C: Controller<f64, 4, 1, 1>,
+    D: Controller<f64, 4, 1, 1>,
+{
+    group.bench_function(BenchmarkId::new("rk4_static", name), |b| {
+        b.iter(|| {
+            common::simulator(
+                statically(),
+                common::rk4(),
+                ControllerMode::Continuous,
+                horizon,
+            )
+            .run()
+            .expect("run")
+        })
+    });
+    let settings = common::rk4_settings(horizon);
+    group.bench_function(BenchmarkId::new("rk4_simulate_fjr", name), |b| {
+        b.iter(|| common::simulate_paper(boxed(), &settings).expect("run"))
+    });
+    let file = format!("paper_sim1_{name}");
+    group.bench_function(BenchmarkId::new("rk4_file", name), |b| {
+        b.iter(|| file_run(&file, horizon))
+    });
+    let sampled = ControllerMode::Sampled { period: 1e-4 };
+    group.bench_function(BenchmarkId::new("dopri5_sampled", name), |b| {
+        b.iter(|| {
+            common::simulator(statically(), dopri5(), sampled, horizon)
+                .run()
+                .expect("run")
+        })
+    });
 }
-criterion_main!(group::benches);
+
+bench_main!(slow_config; paper_sim1);

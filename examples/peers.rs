@@ -28,28 +28,26 @@
 //! machine slows both alike. The Python figures are the script's own measurements,
 //! `time.thread_time()` (or `time.perf_counter()` with `ISMH_BENCH_WALL=1`). Everything is also written to `out/peers/peers.json`.
 
+#[path = "../benches/common/mod.rs"]
+mod common;
 #[path = "../benches/floor/mod.rs"]
 mod floor;
 #[path = "../benches/problems/mod.rs"]
 mod problems;
 
 use std::cell::{Cell, RefCell};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+use common::{closed_loop, LoopState, Stopwatch, STEP};
 use ismh::{
-    integrate, Actuator, AffineSystem, Augmented, Controller, ControllerMode, Exogenous,
-    Integrator, Simulator, Sine, SineReference, Square, StepStats, SwitchingFunction, VectorSignal,
+    integrate, Augmented, ControllerMode, Integrator, SineReference, StepStats, SwitchingFunction,
 };
 use ismh_controllers::{IsmhFjr, IsmhFjrParams};
-use ismh_integrators::{Dopri5, Rk4};
+use ismh_integrators::Dopri5;
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
-use ismh_suite::paper::study::{
-    paper_matched, paper_unmatched, simulate_fjr, PaperSimulation, RunSettings,
-};
-use ismh_suite::scenario::integrator::IntegratorSpec;
-use ismh_suite::scenario::scenario::Scenario;
+use ismh_suite::paper::study::PaperSimulation;
 use nalgebra::{SVector, Vector1, Vector4};
 use ode_solvers::{OutputType, System};
 use problems::Problem;
@@ -89,7 +87,7 @@ fn parse_args() -> Result<Args, Error> {
             other => return Err(format!("unknown argument `{other}` (try --help)").into()),
         }
     }
-    if std::env::var("ISMH_BENCH_QUICK").is_ok_and(|v| !v.is_empty() && v != "0") {
+    if common::quick() {
         args.quick = true;
     }
     if args.repeats == 0 {
@@ -101,48 +99,9 @@ fn parse_args() -> Result<Args, Error> {
     Ok(args)
 }
 
-/// CPU time of the calling thread (`CLOCK_THREAD_CPUTIME_ID`); wall time with
-/// `ISMH_BENCH_WALL=1`. The 2-core machine is shared with other builds: CPU time leaves
-/// out the time the thread waits for a core.
-struct Stopwatch {
-    wall: Instant,
-    cpu: u64,
-}
-
-fn use_wall_clock() -> bool {
-    std::env::var("ISMH_BENCH_WALL").is_ok_and(|v| !v.is_empty() && v != "0")
-}
-
-fn thread_cpu_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes one timespec through a valid, exclusive pointer.
-    #[allow(unsafe_code)]
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return 0;
-    }
-    (ts.tv_sec as u64) * 1_000_000_000 + ts.tv_nsec as u64
-}
-
-impl Stopwatch {
-    fn start() -> Self {
-        Stopwatch {
-            wall: Instant::now(),
-            cpu: thread_cpu_ns(),
-        }
-    }
-
-    fn elapsed(&self) -> Duration {
-        if use_wall_clock() {
-            self.wall.elapsed()
-        } else {
-            Duration::from_nanos(thread_cpu_ns().saturating_sub(self.cpu))
-        }
-    }
-}
+// Times: the benches' clock (`benches/common`), thread CPU time or wall time with
+// `ISMH_BENCH_WALL=1`. The 2-core machine is shared with other builds: CPU time leaves
+// out the time the thread waits for a core.
 
 /// Minimum time of each closure over `repeats` interleaved runs, and their results.
 fn race<A, B>(
@@ -553,8 +512,6 @@ fn compare_problem<const D: usize>(
     )
 }
 
-type LoopState = Augmented<SVector<f64, 4>, SVector<f64, 1>>;
-
 /// The FJR iSMH controller of simulation 1 with the smooth law −Γ tanh(ξ/0.1).
 const TANH_WIDTH: f64 = 0.1;
 
@@ -563,56 +520,7 @@ fn tanh_controller() -> Result<IsmhFjr<f64, SineReference<f64>>, Error> {
         switching: SwitchingFunction::Tanh { width: TANH_WIDTH },
         ..IsmhFjrParams::paper_sim1()
     };
-    let mut c = params.build(SineReference::paper())?;
-    let exo = exogenous(&paper_matched(), &paper_unmatched(), 0.0);
-    let _ = c.start(0.0, &SVector::zeros(), &exo);
-    Ok(c)
-}
-
-fn exogenous(w_m: &[Square<f64>; 1], w_u: &[Sine<f64>; 1], t: f64) -> Exogenous<f64, 1, 1> {
-    Exogenous {
-        matched: w_m.value(t),
-        unmatched: w_u.value(t),
-        unmatched_rate: w_u.derivative(t),
-    }
-}
-
-/// The disturbances as the simulator passes them: ẇ_u only for a controller that reads it.
-fn exogenous_for<C>(
-    controller: &C,
-    w_m: &[Square<f64>; 1],
-    w_u: &[Sine<f64>; 1],
-    t: f64,
-) -> Exogenous<f64, 1, 1>
-where
-    C: Controller<f64, 4, 1, 1>,
-{
-    let mut exo = exogenous(w_m, w_u, t);
-    if !controller.reads_unmatched_rate() {
-        exo.unmatched_rate = SVector::zeros();
-    }
-    exo
-}
-
-/// The right-hand side `Simulator::run_continuous` integrates, for any FJR controller.
-fn closed_loop<'a, C>(
-    controller: &'a C,
-    plant: &'a FlexibleJointRobot<f64>,
-    actuator: &'a Actuator<f64>,
-) -> impl Fn(f64, &LoopState) -> LoopState + 'a
-where
-    C: Controller<f64, 4, 1, 1, State = SVector<f64, 1>>,
-{
-    let (w_m, w_u) = (paper_matched(), paper_unmatched());
-    move |t, y| {
-        let exo = exogenous_for(controller, &w_m, &w_u, t);
-        let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
-        let (u, _) = actuator.apply(&out.input);
-        Augmented {
-            plant: plant.dynamics(&y.plant, t, &u, &exo.matched, &exo.unmatched),
-            controller: rate,
-        }
-    }
+    Ok(common::started(params.build(SineReference::paper())?))
 }
 
 fn to5(y: &LoopState) -> SVector<f64, 5> {
@@ -725,48 +633,21 @@ fn section_integrators(args: &Args) -> Result<Value, Error> {
 
 // ------------------------------------------------------------------ loops
 
-const STEP: f64 = 1e-5;
-
 fn static_run(horizon: f64) -> Result<ismh::Run<f64, 4, 1, 1>, Error> {
-    let controller = IsmhFjrParams::paper_sim1().build(SineReference::paper())?;
-    Ok(Simulator::new(
-        FlexibleJointRobot::paper(),
-        controller,
-        Rk4::new(STEP)?,
-        paper_matched(),
-        paper_unmatched(),
-    )
-    .horizon(0.0, horizon)
-    .output_interval(1e-3)
-    .mode(ControllerMode::Continuous)
-    .actuator(paper_actuator(), "voltage")
-    .run()?)
-}
-
-fn scenario_file(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(format!("{name}.toml"))
+    let (controller, rk4) = (common::ismh(), common::rk4());
+    Ok(common::simulator(controller, rk4, ControllerMode::Continuous, horizon).run()?)
 }
 
 fn file_run(horizon: f64) -> Result<ismh_suite::scenario::dynrun::DynRun, Error> {
-    let mut scenario = Scenario::load(&scenario_file("paper_sim1_ismh"))?;
-    scenario.simulation.end = horizon;
-    Ok(scenario.run(None)?)
+    common::file_run("paper_sim1_ismh", horizon)
 }
 
 fn paper_fn_run(horizon: f64) -> Result<ismh_suite::paper::study::FjrRun, Error> {
     let sim = PaperSimulation::One;
-    let settings = RunSettings {
-        horizon,
-        integrator: IntegratorSpec::Rk4(ismh_suite::integrators::Rk4 { step: STEP }),
-        ..RunSettings::default()
-    };
-    Ok(simulate_fjr(
-        sim.ismh().build(sim.reference())?,
-        paper_matched(),
-        paper_unmatched(),
-        &settings,
+    let controller = sim.ismh().build(sim.reference())?;
+    Ok(common::simulate_paper(
+        controller,
+        &common::rk4_settings(horizon),
     )?)
 }
 
@@ -906,7 +787,7 @@ fn section_python(args: &Args) -> Result<Value, Error> {
     let floor_out = floor_out.map_err(|t| format!("non-finite at {t}"))?;
     let steps = run.metrics.stats.steps_accepted as f64;
     let clock = |v: &Value, wall: &str, cpu: &str| {
-        if use_wall_clock() {
+        if common::wall_clock() {
             num(v, wall)
         } else {
             num(v, cpu)

@@ -21,16 +21,16 @@
 //! The plotting module draws linear axes, so the diagrams plot log10 values on linear
 //! axes, labelled "log10 …". Each point is one run; times are the best of a few runs.
 
+#[path = "../benches/common/mod.rs"]
+mod common;
+
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use ismh::{integrate, ControllerMode, Integrator, Simulator, SineReference, StepStats};
-use ismh_controllers::IsmhFjrParams;
+use ismh::{integrate, ControllerMode, Integrator, StepStats};
 use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
-use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
 use ismh_suite::output::plot::{write_figure, Figure, Panel, Trace};
-use ismh_suite::paper::study::{paper_matched, paper_unmatched};
 use nalgebra::Vector2;
 
 type Error = Box<dyn std::error::Error>;
@@ -45,6 +45,27 @@ struct Point {
     rejected: u64,
     seconds: f64,
     error: f64,
+}
+
+impl Point {
+    /// The point of a run that took `time` and made `error`, with its counts.
+    fn new(
+        method: &'static str,
+        parameter: String,
+        stats: &StepStats,
+        time: Duration,
+        error: f64,
+    ) -> Self {
+        Point {
+            method,
+            parameter,
+            evals: stats.rhs_evals,
+            accepted: stats.steps_accepted,
+            rejected: stats.steps_rejected,
+            seconds: time.as_secs_f64(),
+            error,
+        }
+    }
 }
 
 fn best_time<R>(repeats: usize, mut f: impl FnMut() -> R) -> (Duration, R) {
@@ -88,31 +109,19 @@ fn oscillator_point<I: Integrator<f64>>(
     let (time, out) = best_time(5, run);
     let (y, stats) = out?;
     let error = (y[0] - t1.cos()).abs().max((y[1] + t1.sin()).abs());
-    Ok(Point {
-        method,
-        parameter,
-        evals: stats.rhs_evals,
-        accepted: stats.steps_accepted,
-        rejected: stats.steps_rejected,
-        seconds: time.as_secs_f64(),
-        error,
-    })
+    Ok(Point::new(method, parameter, &stats, time, error))
 }
 
 fn oscillator() -> Result<Vec<Point>, Error> {
     let mut points = Vec::new();
     for h in [1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5] {
-        points.push(oscillator_point(
-            "euler",
-            format!("h={h:e}"),
-            &Euler::new(h)?,
-        )?);
+        points.push(oscillator_point("euler", step_label(h), &Euler::new(h)?)?);
     }
     for h in [2e-1, 1e-1, 5e-2, 2e-2, 1e-2, 5e-3, 2e-3] {
-        points.push(oscillator_point("rk4", format!("h={h:e}"), &Rk4::new(h)?)?);
+        points.push(oscillator_point("rk4", step_label(h), &Rk4::new(h)?)?);
         points.push(oscillator_point(
             "dp5_fixed",
-            format!("h={h:e}"),
+            step_label(h),
             &Dp5Fixed::new(h)?,
         )?);
     }
@@ -120,7 +129,7 @@ fn oscillator() -> Result<Vec<Point>, Error> {
         1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12,
     ] {
         let d = Dopri5::new(tol, tol)?;
-        points.push(oscillator_point("dopri5", format!("tol={tol:e}"), &d)?);
+        points.push(oscillator_point("dopri5", tol_label(tol), &d)?);
     }
     Ok(points)
 }
@@ -133,45 +142,59 @@ fn fjr_run<I: Integrator<f64>>(
     mode: ControllerMode<f64>,
     horizon: f64,
 ) -> Result<([f64; 4], StepStats), Error> {
-    let controller = IsmhFjrParams::paper_sim1().build(SineReference::paper())?;
-    let run = Simulator::new(
-        FlexibleJointRobot::paper(),
-        controller,
-        integrator,
-        paper_matched(),
-        paper_unmatched(),
-    )
-    .horizon(0.0, horizon)
-    .output_interval(1e-3)
-    .mode(mode)
-    .actuator(paper_actuator(), "voltage")
-    .run()?;
+    let run = common::simulator(common::ismh(), integrator, mode, horizon).run()?;
     let last = run.trajectory.last().ok_or("empty trajectory")?;
     let mut x = [0.0; 4];
     x.copy_from_slice(last.state.as_slice());
     Ok((x, run.metrics.stats))
 }
 
-fn fjr_point<I: Integrator<f64> + Clone>(
-    method: &'static str,
-    parameter: String,
-    integrator: I,
+/// One FJR problem: the controller mode, the horizon and the reference final state.
+struct FjrCase {
     mode: ControllerMode<f64>,
     horizon: f64,
-    reference: &[f64; 4],
-) -> Result<Point, Error> {
-    let (time, out) = best_time(2, || fjr_run(integrator.clone(), mode, horizon));
-    let (x, stats) = out?;
-    let error = (0..4).fold(0.0_f64, |m, i| m.max((x[i] - reference[i]).abs()));
-    Ok(Point {
-        method,
-        parameter,
-        evals: stats.rhs_evals,
-        accepted: stats.steps_accepted,
-        rejected: stats.steps_rejected,
-        seconds: time.as_secs_f64(),
-        error,
-    })
+    reference: [f64; 4],
+}
+
+impl FjrCase {
+    /// The problem, its reference computed with `integrator`.
+    fn new<I: Integrator<f64>>(
+        mode: ControllerMode<f64>,
+        horizon: f64,
+        integrator: I,
+    ) -> Result<Self, Error> {
+        let (reference, _) = fjr_run(integrator, mode, horizon)?;
+        Ok(FjrCase {
+            mode,
+            horizon,
+            reference,
+        })
+    }
+
+    /// The point of `method` with `parameter`: the best time of two runs and the largest
+    /// distance of the final plant state from the reference.
+    fn point<I: Integrator<f64> + Clone>(
+        &self,
+        method: &'static str,
+        parameter: String,
+        integrator: I,
+    ) -> Result<Point, Error> {
+        let run = || fjr_run(integrator.clone(), self.mode, self.horizon);
+        let (time, out) = best_time(2, run);
+        let (x, stats) = out?;
+        let error = (0..4).fold(0.0_f64, |m, i| m.max((x[i] - self.reference[i]).abs()));
+        Ok(Point::new(method, parameter, &stats, time, error))
+    }
+}
+
+/// The label of a fixed step h.
+fn step_label(h: f64) -> String {
+    format!("h={h:e}")
+}
+
+/// The label of a tolerance.
+fn tol_label(tol: f64) -> String {
+    format!("tol={tol:e}")
 }
 
 fn dopri5(tol: f64) -> Result<Dopri5, Error> {
@@ -182,40 +205,19 @@ fn fjr_continuous(horizon: f64, quick: bool) -> Result<Vec<Point>, Error> {
     let mode = ControllerMode::Continuous;
     let h_ref = if quick { 1e-6 } else { 2.5e-7 };
     println!("fjr_continuous: reference RK4 h = {h_ref:e} over {horizon} s …");
-    let (reference, _) = fjr_run(Rk4::new(h_ref)?, mode, horizon)?;
+    let case = FjrCase::new(mode, horizon, Rk4::new(h_ref)?)?;
     let mut points = Vec::new();
     for h in [1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6] {
-        points.push(fjr_point(
-            "euler",
-            format!("h={h:e}"),
-            Euler::new(h)?,
-            mode,
-            horizon,
-            &reference,
-        )?);
+        points.push(case.point("euler", step_label(h), Euler::new(h)?)?);
     }
     for h in [2e-4, 1e-4, 5e-5, 2e-5, 1e-5, 5e-6] {
-        points.push(fjr_point(
-            "rk4",
-            format!("h={h:e}"),
-            Rk4::new(h)?,
-            mode,
-            horizon,
-            &reference,
-        )?);
+        points.push(case.point("rk4", step_label(h), Rk4::new(h)?)?);
     }
     // The sign law makes the right-hand side discontinuous in the state: Dopri5 has to
     // shrink its step at every switch of sgn(s); runs that exceed the step limit are
     // reported and left out.
     for tol in [1e-4, 1e-5, 1e-6, 1e-7, 1e-8] {
-        match fjr_point(
-            "dopri5",
-            format!("tol={tol:e}"),
-            dopri5(tol)?,
-            mode,
-            horizon,
-            &reference,
-        ) {
+        match case.point("dopri5", tol_label(tol), dopri5(tol)?) {
             Ok(p) => points.push(p),
             Err(e) => println!("  dopri5 tol={tol:e} continuous: {e} (left out)"),
         }
@@ -229,35 +231,14 @@ fn fjr_sampled(horizon: f64) -> Result<Vec<Point>, Error> {
     // reference is the fifth-order formula with four steps per sample (finer steps only
     // add round-off: 50 steps per sample drift by 1e-10 over 2 s).
     println!("fjr_sampled: reference Dp5Fixed h = 2.5e-5 over {horizon} s …");
-    let (reference, _) = fjr_run(Dp5Fixed::new(2.5e-5)?, mode, horizon)?;
+    let case = FjrCase::new(mode, horizon, Dp5Fixed::new(2.5e-5)?)?;
     let mut points = Vec::new();
     for h in [1e-4, 5e-5, 2.5e-5, 1e-5, 5e-6] {
-        points.push(fjr_point(
-            "euler",
-            format!("h={h:e}"),
-            Euler::new(h)?,
-            mode,
-            horizon,
-            &reference,
-        )?);
-        points.push(fjr_point(
-            "rk4",
-            format!("h={h:e}"),
-            Rk4::new(h)?,
-            mode,
-            horizon,
-            &reference,
-        )?);
+        points.push(case.point("euler", step_label(h), Euler::new(h)?)?);
+        points.push(case.point("rk4", step_label(h), Rk4::new(h)?)?);
     }
     for tol in [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10] {
-        points.push(fjr_point(
-            "dopri5",
-            format!("tol={tol:e}"),
-            dopri5(tol)?,
-            mode,
-            horizon,
-            &reference,
-        )?);
+        points.push(case.point("dopri5", tol_label(tol), dopri5(tol)?)?);
     }
     Ok(points)
 }
@@ -352,8 +333,7 @@ fn print_table(problem: &str, points: &[Point], csv: &mut String) {
 }
 
 fn main() -> Result<(), Error> {
-    let quick = std::env::args().any(|a| a == "--quick")
-        || std::env::var("ISMH_BENCH_QUICK").is_ok_and(|v| !v.is_empty() && v != "0");
+    let quick = std::env::args().any(|a| a == "--quick") || common::quick();
     let horizon = if quick { 0.5 } else { 2.0 };
     let dir = Path::new("out/work_precision");
     std::fs::create_dir_all(dir)?;
