@@ -14,7 +14,7 @@ use nalgebra::{SVector, Vector1, Vector2};
 
 struct Problem<const D: usize> {
     name: &'static str,
-    rhs: fn(f64, &SVector<f64, D>) -> SVector<f64, D>,
+    rhs: ProblemRhs<D>,
     exact: fn(f64) -> SVector<f64, D>,
     t1: f64,
 }
@@ -48,14 +48,77 @@ fn max_abs<const D: usize>(v: SVector<f64, D>) -> f64 {
     v.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
 }
 
+/// `integrate` of ẏ = rhs(t, y) from (0, y0) to t1, with its counts.
+fn solve<I, S, F>(integrator: &I, rhs: F, y0: S, t1: f64) -> (Result<S, Error>, StepStats)
+where
+    I: Integrator<f64>,
+    S: OdeState<f64>,
+    F: FnMut(f64, &S) -> S,
+{
+    let mut stats = StepStats::default();
+    let y = integrate(integrator, rhs, 0.0, y0, t1, &mut stats);
+    (y, stats)
+}
+
+/// An integration from (0, y0) driven one step at a time, as the simulator drives an
+/// integrator: the workspace, the state and the counts in one place.
+struct Stepping<'a, I: Integrator<f64>, S: OdeState<f64>, F> {
+    integrator: &'a I,
+    ws: I::Workspace<S>,
+    rhs: F,
+    t: f64,
+    y: S,
+    stats: StepStats,
+}
+
+impl<'a, I, S, F> Stepping<'a, I, S, F>
+where
+    I: Integrator<f64>,
+    S: OdeState<f64>,
+    F: FnMut(f64, &S) -> S,
+{
+    fn new(integrator: &'a I, rhs: F, y0: S) -> Self {
+        Stepping {
+            integrator,
+            ws: integrator.workspace::<S>().unwrap(),
+            rhs,
+            t: 0.0,
+            y: y0,
+            stats: StepStats::default(),
+        }
+    }
+
+    /// One step towards `t_end`.
+    fn step(&mut self, t_end: f64) -> Result<(), Error> {
+        self.integrator.step(
+            &mut self.ws,
+            &mut self.rhs,
+            &mut self.t,
+            &mut self.y,
+            t_end,
+            &mut self.stats,
+        )
+    }
+}
+
+/// The right-hand side of a [`Problem`].
+type ProblemRhs<const D: usize> = fn(f64, &SVector<f64, D>) -> SVector<f64, D>;
+
+/// `p` from its exact initial value, one step at a time.
+fn stepping<'a, I: Integrator<f64>, const D: usize>(
+    integrator: &'a I,
+    p: &Problem<D>,
+) -> Stepping<'a, I, SVector<f64, D>, ProblemRhs<D>> {
+    Stepping::new(integrator, p.rhs, (p.exact)(0.0))
+}
+
 /// Global error at the end of the problem's interval, and the counts.
 fn global_error<I: Integrator<f64>, const D: usize>(
     integrator: &I,
     p: &Problem<D>,
 ) -> (f64, StepStats) {
-    let mut stats = StepStats::default();
-    let y = integrate(integrator, p.rhs, 0.0, (p.exact)(0.0), p.t1, &mut stats)
-        .unwrap_or_else(|e| panic!("{} on {}: {e}", integrator.name(), p.name));
+    let (y, stats) = solve(integrator, p.rhs, (p.exact)(0.0), p.t1);
+    let y = y.unwrap_or_else(|e| panic!("{} on {}: {e}", integrator.name(), p.name));
     (max_abs(y - (p.exact)(p.t1)), stats)
 }
 
@@ -104,16 +167,13 @@ fn measured_order<I: Integrator<f64>, const D: usize>(
 fn conf_basics<I: Integrator<f64>>(integrator: &I, accuracy: f64) {
     assert!(!integrator.name().is_empty());
     assert!((1..=5).contains(&integrator.order()));
-    let mut stats = StepStats::default();
-    let y = integrate(
+    let (y, stats) = solve(
         integrator,
         |_t, y: &Vector1<f64>| -y,
-        0.0,
         Vector1::new(1.0),
         1.0,
-        &mut stats,
-    )
-    .unwrap();
+    );
+    let y = y.unwrap();
     assert!((y[0] - (-1.0_f64).exp()).abs() < accuracy, "{}", y[0]);
     assert!(stats.steps_accepted > 0 && stats.rhs_evals >= stats.steps_accepted);
 }
@@ -122,24 +182,21 @@ fn conf_basics<I: Integrator<f64>>(integrator: &I, accuracy: f64) {
 /// never beyond t_k, and landing on it exactly.
 fn conf_output_times<I: Integrator<f64>>(integrator: &I, accuracy: f64) {
     let p = &OSCILLATOR;
-    let mut ws = integrator.workspace::<Vector2<f64>>().unwrap();
-    let (mut t, mut y) = (0.0, (p.exact)(0.0));
-    let mut stats = StepStats::default();
-    let mut rhs = p.rhs;
+    let mut run = stepping(integrator, p);
     for k in 1..=20 {
         let t_end = 0.37 * f64::from(k);
-        while t < t_end {
-            integrator
-                .step(&mut ws, &mut rhs, &mut t, &mut y, t_end, &mut stats)
-                .unwrap();
+        while run.t < t_end {
+            run.step(t_end).unwrap();
+            let t = run.t;
             assert!(
                 t <= t_end,
                 "{} overshot: t = {t} > {t_end}",
                 integrator.name()
             );
         }
+        let t = run.t;
         assert_eq!(t, t_end, "{} missed the output time", integrator.name());
-        let err = max_abs(y - (p.exact)(t));
+        let err = max_abs(run.y - (p.exact)(t));
         assert!(
             err < accuracy,
             "{} at t = {t}: error {err:e}",
@@ -147,10 +204,7 @@ fn conf_output_times<I: Integrator<f64>>(integrator: &I, accuracy: f64) {
         );
     }
     // A request that does not move forward is an error, not a silent no-op.
-    let t_now = t;
-    let err = integrator
-        .step(&mut ws, &mut rhs, &mut t, &mut y, t_now, &mut stats)
-        .unwrap_err();
+    let err = run.step(run.t).unwrap_err();
     assert!(matches!(err, Error::Config(_)), "{err}");
 }
 
@@ -167,8 +221,7 @@ fn conf_augmented<I: Integrator<f64>>(integrator: &I, accuracy: f64) {
         plant: Vector2::new(1.0, 0.0),
         controller: Vector1::new(0.0),
     };
-    let mut stats = StepStats::default();
-    let y = integrate(integrator, rhs, 0.0, y0, 3.0, &mut stats).unwrap();
+    let y = solve(integrator, rhs, y0, 3.0).0.unwrap();
     let err = (y.plant[0] - 3.0_f64.cos())
         .abs()
         .max((y.plant[1] + 3.0_f64.sin()).abs())
@@ -180,8 +233,7 @@ fn conf_augmented<I: Integrator<f64>>(integrator: &I, accuracy: f64) {
 fn conf_wide_state<I: Integrator<f64>>(integrator: &I, accuracy: f64) {
     let rates = SVector::<f64, 5>::from_fn(|i, _| 0.5 * (i as f64 + 1.0));
     let rhs = |_t: f64, y: &SVector<f64, 5>| -y.component_mul(&rates);
-    let mut stats = StepStats::default();
-    let y = integrate(integrator, rhs, 0.0, SVector::repeat(1.0), 2.0, &mut stats).unwrap();
+    let y = solve(integrator, rhs, SVector::repeat(1.0), 2.0).0.unwrap();
     let exact = rates.map(|r| (-2.0 * r).exp());
     let err = max_abs(y - exact);
     assert!(err < accuracy, "{}: error {err:e}", integrator.name());
@@ -190,16 +242,7 @@ fn conf_wide_state<I: Integrator<f64>>(integrator: &I, accuracy: f64) {
 /// A solution that blows up (ẏ = y², y(0) = 1, past the singularity at t = 1): an error,
 /// never a panic or a silently infinite state.
 fn conf_blow_up<I: Integrator<f64>>(integrator: &I) {
-    let mut stats = StepStats::default();
-    let result = integrate(
-        integrator,
-        |_t, y: &Vector1<f64>| Vector1::new(y[0] * y[0]),
-        0.0,
-        Vector1::new(1.0),
-        2.0,
-        &mut stats,
-    );
-    match result {
+    match solve(integrator, RICCATI.rhs, Vector1::new(1.0), 2.0).0 {
         Err(Error::StepSizeUnderflow { t, .. }) | Err(Error::NonFinite { t, .. }) => {
             assert!(
                 t > 0.9 && t <= 2.0,
@@ -275,49 +318,46 @@ const TANH: Problem<1> = Problem {
     t1: 2.0,
 };
 
-#[test]
-fn euler_converges_with_order_1() {
-    let steps = [50, 100, 200, 400, 800, 1600];
-    let make = |h| Euler::new(h).unwrap();
-    for order in [
-        measured_order(make, &FORCED_LINEAR, &steps),
-        measured_order(make, &OSCILLATOR, &steps),
-        measured_order(make, &RICCATI, &steps),
-        measured_order(make, &BERNOULLI, &steps),
-        measured_order(make, &TANH, &steps),
-    ] {
-        assert!((order - 1.0).abs() <= 0.1, "order {order}");
+/// Asserts the measured order of the method `make` builds is `order` ± `slack` on every
+/// problem with a closed form (y' = y² only when `with_riccati`), with n = `steps`.
+fn assert_order<I: Integrator<f64>>(
+    make: impl Fn(f64) -> I + Copy,
+    steps: &[u32],
+    with_riccati: bool,
+    order: f64,
+    slack: f64,
+) {
+    let mut measured = vec![
+        measured_order(make, &FORCED_LINEAR, steps),
+        measured_order(make, &OSCILLATOR, steps),
+        measured_order(make, &BERNOULLI, steps),
+        measured_order(make, &TANH, steps),
+    ];
+    if with_riccati {
+        measured.push(measured_order(make, &RICCATI, steps));
+    }
+    for m in measured {
+        assert!((m - order).abs() <= slack, "order {m}, expected {order}");
     }
 }
 
 #[test]
+fn euler_converges_with_order_1() {
+    let make = |h| Euler::new(h).unwrap();
+    assert_order(make, &[50, 100, 200, 400, 800, 1600], true, 1.0, 0.1);
+}
+
+#[test]
 fn rk4_converges_with_order_4() {
-    let steps = [20, 40, 80, 160, 320];
     let make = |h| Rk4::new(h).unwrap();
-    for order in [
-        measured_order(make, &FORCED_LINEAR, &steps),
-        measured_order(make, &OSCILLATOR, &steps),
-        measured_order(make, &RICCATI, &steps),
-        measured_order(make, &BERNOULLI, &steps),
-        measured_order(make, &TANH, &steps),
-    ] {
-        assert!((order - 4.0).abs() <= 0.2, "order {order}");
-    }
+    assert_order(make, &[20, 40, 80, 160, 320], true, 4.0, 0.2);
 }
 
 #[test]
 fn dp5_fixed_converges_with_order_5() {
     // Errors stay between ~1e-7 and ~1e-13 here, well clear of rounding.
-    let steps = [20, 40, 80, 160];
     let make = |h| Dp5Fixed::new(h).unwrap();
-    for order in [
-        measured_order(make, &FORCED_LINEAR, &steps),
-        measured_order(make, &OSCILLATOR, &steps),
-        measured_order(make, &BERNOULLI, &steps),
-        measured_order(make, &TANH, &steps),
-    ] {
-        assert!((order - 5.0).abs() <= 0.3, "order {order}");
-    }
+    assert_order(make, &[20, 40, 80, 160], false, 5.0, 0.3);
     // Not asserted for y' = y² on [0, 0.5]: there the sixth-order error terms of DP5 (whose
     // fifth-order error coefficients are deliberately small) dominate until h ≈ 1e-3,
     // where the errors are at rounding level in f64 (in 50-digit arithmetic the local
@@ -659,13 +699,11 @@ fn one_dp5_step_on_a_linear_problem_is_the_stability_function() {
             .iter()
             .rev()
             .fold(0.0, |acc, q| acc * z + q.to_f64());
+        let rhs = |_t: f64, y: &Vector1<f64>| y * lambda;
         let dp5 = Dp5Fixed::new(h).unwrap();
-        let mut ws = Integrator::<f64>::workspace::<Vector1<f64>>(&dp5).unwrap();
-        let mut rhs = |_t: f64, y: &Vector1<f64>| y * lambda;
-        let (mut t, mut y) = (0.0, Vector1::new(1.0));
-        let mut stats = StepStats::default();
-        dp5.step(&mut ws, &mut rhs, &mut t, &mut y, 10.0, &mut stats)
-            .unwrap();
+        let mut fixed = Stepping::new(&dp5, rhs, Vector1::new(1.0));
+        fixed.step(10.0).unwrap();
+        let y = fixed.y;
         // Rounding only: the step sums 21 products y + Σ (h aᵢⱼ) kⱼ over six stages, so a
         // few ulps of |R| (a wrong coefficient would show at 1e-6 or worse).
         let ulps = (y[0] - r).abs() / (f64::EPSILON * r.abs().max(1.0));
@@ -674,16 +712,13 @@ fn one_dp5_step_on_a_linear_problem_is_the_stability_function() {
             "z = {z}: {} vs R = {r} ({ulps:.1} ulps)",
             y[0]
         );
-        assert_eq!(stats.rhs_evals, 6);
+        assert_eq!(fixed.stats.rhs_evals, 6);
 
         // Dopri5 propagates the same fifth-order solution through the same stage code.
         let dopri5 = Dopri5::new(1.0, 1.0).unwrap().with_initial_step(h).unwrap();
-        let mut ws = Integrator::<f64>::workspace::<Vector1<f64>>(&dopri5).unwrap();
-        let (mut t2, mut y2) = (0.0, Vector1::new(1.0));
-        dopri5
-            .step(&mut ws, &mut rhs, &mut t2, &mut y2, 10.0, &mut stats)
-            .unwrap();
-        assert_eq!((t2, y2), (t, y));
+        let mut adaptive = Stepping::new(&dopri5, rhs, Vector1::new(1.0));
+        adaptive.step(10.0).unwrap();
+        assert_eq!((adaptive.t, adaptive.y), (fixed.t, y));
     }
 }
 
@@ -738,21 +773,17 @@ fn pulse_rhs(t: f64, y: &Vector1<f64>) -> Vector1<f64> {
 #[test]
 fn dopri5_rejects_steps_where_the_solution_changes_fast() {
     let dopri5 = Dopri5::new(1e-6, 1e-6).unwrap();
-    let mut ws = Integrator::<f64>::workspace::<Vector1<f64>>(&dopri5).unwrap();
-    let (mut t, mut y) = (0.0, Vector1::new(1.0));
-    let mut stats = StepStats::default();
-    let mut rhs = pulse_rhs;
+    let mut run = Stepping::new(&dopri5, pulse_rhs, Vector1::new(1.0));
     let mut rejection_starts = Vec::new();
-    while t < 4.0 {
-        let before = ws.rejected();
-        let t_start = t;
-        dopri5
-            .step(&mut ws, &mut rhs, &mut t, &mut y, 4.0, &mut stats)
-            .unwrap();
-        if ws.rejected() > before {
+    while run.t < 4.0 {
+        let before = run.ws.rejected();
+        let t_start = run.t;
+        run.step(4.0).unwrap();
+        if run.ws.rejected() > before {
             rejection_starts.push(t_start);
         }
     }
+    let (ws, stats) = (&run.ws, run.stats);
     eprintln!(
         "pulse: {} accepted, {} rejected (steps starting at {rejection_starts:.3?}), {} rhs",
         stats.steps_accepted, stats.steps_rejected, stats.rhs_evals
@@ -780,13 +811,9 @@ fn dopri5_does_not_count_rejections_of_an_overly_large_initial_step() {
         .unwrap()
         .with_initial_step(1.0)
         .unwrap();
-    let mut ws = Integrator::<f64>::workspace::<Vector2<f64>>(&dopri5).unwrap();
-    let (mut t, mut y) = (0.0, (OSCILLATOR.exact)(0.0));
-    let mut stats = StepStats::default();
-    let mut rhs = OSCILLATOR.rhs;
-    dopri5
-        .step(&mut ws, &mut rhs, &mut t, &mut y, 10.0, &mut stats)
-        .unwrap();
+    let mut run = stepping(&dopri5, &OSCILLATOR);
+    run.step(10.0).unwrap();
+    let (ws, stats) = (&run.ws, run.stats);
     assert_eq!(stats.steps_accepted, 1);
     assert_eq!(stats.steps_rejected, 0);
     assert!(
@@ -808,24 +835,20 @@ fn step_through<const D: usize>(
     SVector<f64, D>,
     StepStats,
 ) {
-    let mut ws = Integrator::<f64>::workspace::<SVector<f64, D>>(integrator).unwrap();
-    let (mut t, mut y) = (0.0, (p.exact)(0.0));
-    let mut stats = StepStats::default();
-    let mut rhs = p.rhs;
+    let mut run = stepping(integrator, p);
     for &t_end in outputs {
-        while t < t_end {
-            let t_old = t;
-            integrator
-                .step(&mut ws, &mut rhs, &mut t, &mut y, t_end, &mut stats)
-                .unwrap();
+        while run.t < t_end {
+            let t_old = run.t;
+            run.step(t_end).unwrap();
+            let t = run.t;
             assert!(t > t_old && t <= t_end);
             if let Some(h_max) = integrator.max_step {
                 assert!(t - t_old <= h_max * (1.0 + 1e-12));
             }
         }
-        assert_eq!(t, t_end);
+        assert_eq!(run.t, t_end);
     }
-    (ws, y, stats)
+    (run.ws, run.y, run.stats)
 }
 
 #[test]
@@ -875,28 +898,23 @@ fn dopri5_restart_costs_exactly_one_rhs_evaluation() {
     let dopri5 = Dopri5::new(1e-8, 1e-8).unwrap();
     let p = &OSCILLATOR;
     let run = |restart: bool| {
-        let mut ws = Integrator::<f64>::workspace::<Vector2<f64>>(&dopri5).unwrap();
-        let (mut t, mut y) = (0.0, (p.exact)(0.0));
-        let mut stats = StepStats::default();
-        let mut rhs = p.rhs;
+        let mut run = stepping(&dopri5, p);
         let mut restarts = 0;
         for k in 1..=30 {
             let t_end = 0.2 * f64::from(k);
             if restart {
                 // Twice in a row still costs one evaluation.
-                dopri5.restart(&mut ws);
-                dopri5.restart(&mut ws);
+                dopri5.restart(&mut run.ws);
+                dopri5.restart(&mut run.ws);
                 if k > 1 {
                     restarts += 1; // before the first step k1 is not computed yet anyway
                 }
             }
-            while t < t_end {
-                dopri5
-                    .step(&mut ws, &mut rhs, &mut t, &mut y, t_end, &mut stats)
-                    .unwrap();
+            while run.t < t_end {
+                run.step(t_end).unwrap();
             }
         }
-        (t, y, stats, restarts)
+        (run.t, run.y, run.stats, restarts)
     };
     let (t_a, y_a, plain, _) = run(false);
     let (t_b, y_b, restarted, restarts) = run(true);
@@ -915,30 +933,24 @@ fn dopri5_restart_costs_exactly_one_rhs_evaluation() {
 fn check_dense_output<const D: usize>(p: &Problem<D>, t1: f64, tol: f64) {
     let dopri5 = Dopri5::new(tol, tol).unwrap();
     assert!(Integrator::<f64>::has_dense_output(&dopri5));
-    let mut ws = Integrator::<f64>::workspace::<SVector<f64, D>>(&dopri5).unwrap();
-    let (mut t, mut y) = (0.0, (p.exact)(0.0));
-    let mut stats = StepStats::default();
-    let mut rhs = p.rhs;
+    let mut run = stepping(&dopri5, p);
     let mut worst: f64 = 0.0;
     let mut points = 0;
-    while t < t1 {
-        let (t_old, y_old) = (t, y);
-        dopri5
-            .step(&mut ws, &mut rhs, &mut t, &mut y, t1, &mut stats)
-            .unwrap();
+    while run.t < t1 {
+        let (t_old, y_old) = (run.t, run.y);
+        run.step(t1).unwrap();
+        let (ws, t, y) = (&run.ws, run.t, run.y);
         // The ends reproduce the step's states.
-        assert_eq!(dopri5.interpolate(&ws, t_old), Some(y_old));
-        assert!(max_abs(dopri5.interpolate(&ws, t).unwrap() - y) <= 1e-14);
+        assert_eq!(dopri5.interpolate(ws, t_old), Some(y_old));
+        assert!(max_abs(dopri5.interpolate(ws, t).unwrap() - y) <= 1e-14);
         for k in 1..20 {
             let s = t_old + (t - t_old) * f64::from(k) / 20.0;
-            let err = max_abs(dopri5.interpolate(&ws, s).unwrap() - (p.exact)(s));
+            let err = max_abs(dopri5.interpolate(ws, s).unwrap() - (p.exact)(s));
             worst = worst.max(err);
             points += 1;
         }
-        assert!(dopri5.interpolate(&ws, t + (t - t_old) * 1e-6).is_none());
-        assert!(dopri5
-            .interpolate(&ws, t_old - (t - t_old) * 1e-6)
-            .is_none());
+        assert!(dopri5.interpolate(ws, t + (t - t_old) * 1e-6).is_none());
+        assert!(dopri5.interpolate(ws, t_old - (t - t_old) * 1e-6).is_none());
     }
     eprintln!(
         "dense output on {:<16} tol {tol:.0e}: worst error {worst:.2e} = {:.3}·tol at {points} interior points",
@@ -981,17 +993,10 @@ fn invalid_step_sizes_name_integrator_step() {
         }
     }
     // A configuration built (or deserialized) without the constructor fails at the start.
-    let mut stats = StepStats::default();
     let bad = Euler { step: -1.0 };
-    let err = integrate(
-        &bad,
-        |_t, y: &Vector1<f64>| -y,
-        0.0,
-        Vector1::new(1.0),
-        1.0,
-        &mut stats,
-    )
-    .unwrap_err();
+    let err = solve(&bad, |_t, y: &Vector1<f64>| -y, Vector1::new(1.0), 1.0)
+        .0
+        .unwrap_err();
     assert!(matches!(err, Error::InvalidParameter { .. }));
 }
 
@@ -1026,16 +1031,8 @@ fn dopri5_step_limit() {
         .unwrap()
         .with_max_steps(10)
         .unwrap();
-    let mut stats = StepStats::default();
-    let err = integrate(
-        &dopri5,
-        OSCILLATOR.rhs,
-        0.0,
-        (OSCILLATOR.exact)(0.0),
-        100.0,
-        &mut stats,
-    )
-    .unwrap_err();
+    let (result, stats) = solve(&dopri5, OSCILLATOR.rhs, (OSCILLATOR.exact)(0.0), 100.0);
+    let err = result.unwrap_err();
     match err {
         Error::StepLimit { t, limit } => {
             assert_eq!(limit, 10);
@@ -1048,51 +1045,36 @@ fn dopri5_step_limit() {
 
 #[test]
 fn dopri5_blow_up_is_reported() {
-    let mut stats = StepStats::default();
-    let err = integrate(
-        &Dopri5::default(),
-        RICCATI.rhs,
-        0.0,
-        Vector1::new(1.0),
-        2.0,
-        &mut stats,
-    )
-    .unwrap_err();
+    let err = solve(&Dopri5::default(), RICCATI.rhs, Vector1::new(1.0), 2.0)
+        .0
+        .unwrap_err();
     eprintln!("dopri5 on y' = y^2 to t = 2: {err}");
     assert!(matches!(
         err,
         Error::StepSizeUnderflow { .. } | Error::StepLimit { .. } | Error::NonFinite { .. }
     ));
     // A right-hand side that returns NaN is reported too, not looped on forever.
-    let mut stats = StepStats::default();
-    let result = integrate(
-        &Dopri5::default(),
-        |t, y: &Vector1<f64>| if t > 0.5 { Vector1::new(f64::NAN) } else { -y },
-        0.0,
-        Vector1::new(1.0),
-        1.0,
-        &mut stats,
-    );
+    let nan_after_half = |t, y: &Vector1<f64>| if t > 0.5 { Vector1::new(f64::NAN) } else { -y };
+    let (result, _) = solve(&Dopri5::default(), nan_after_half, Vector1::new(1.0), 1.0);
     assert!(result.is_err());
 }
 
 #[test]
 fn non_finite_fixed_step_results_name_the_step_start() {
-    let mut stats = StepStats::default();
-    let err = integrate(
+    let infinite_from = |t, y: &Vector1<f64>| {
+        if t >= 0.3 {
+            Vector1::new(f64::INFINITY)
+        } else {
+            *y
+        }
+    };
+    let err = solve(
         &Rk4::new(0.1).unwrap(),
-        |t, y: &Vector1<f64>| {
-            if t >= 0.3 {
-                Vector1::new(f64::INFINITY)
-            } else {
-                *y
-            }
-        },
-        0.0,
+        infinite_from,
         Vector1::new(1.0),
         1.0,
-        &mut stats,
     )
+    .0
     .unwrap_err();
     match err {
         Error::NonFinite { what, t, detail } => {
