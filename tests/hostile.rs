@@ -46,64 +46,86 @@ fn every_truncation_is_an_error() {
     }
 }
 
+/// Edits that each break the valid scenario: (what, from, to), every `from` replaced by
+/// `to`.
+const BREAKING_EDITS: &[(&str, &str, &str)] = &[
+    (
+        "wrong type: table as number",
+        "end = 10.0",
+        "end = { a = 1 }",
+    ),
+    ("wrong type: string", "k = 100.0", "k = \"100\""),
+    ("wrong type: bool", "saturate = false", "saturate = 3"),
+    ("wrong type: list", "J = 0.02", "J = [0.02]"),
+    ("nan", "m = 1.0001", "m = nan"),
+    ("inf", "g = 9.81", "g = inf"),
+    ("negative", "k = 100.0", "k = -100.0"),
+    ("zero", "J = 0.02", "J = 0.0"),
+    ("huge step count", "step = 1e-5", "step = 1e-300"),
+    (
+        "huge output grid",
+        "output_interval = 1e-3",
+        "output_interval = 1e-300",
+    ),
+    ("huge float", "k_pc = 50.0", "k_pc = 1e999"),
+    (
+        "huge int",
+        "k_pc = 50.0",
+        "k_pc = 99999999999999999999999999",
+    ),
+    ("unknown field", "[controller]", "[controller]\ngain = 1"),
+    ("unknown plugin", "type = \"ismh_fjr\"", "type = \"pid\""),
+    ("missing type", "type = \"rk4\"", ""),
+    ("duplicate key", "k = 100.0", "k = 100.0\nk = 90.0"),
+    ("NUL bytes", "[plant]", "[pl\u{0}ant]"),
+    ("control characters", "name = ", "name\u{7} = "),
+    (
+        "unterminated string",
+        "name = \"paper_sim1_ismh\"",
+        "name = \"paper",
+    ),
+    (
+        "bad switching law",
+        "switching = { type = \"sign\" }",
+        "switching = { type = \"bang_bang\" }",
+    ),
+    (
+        "negative width",
+        "switching = { type = \"sign\" }",
+        "switching = { type = \"tanh\", width = -1.0 }",
+    ),
+    (
+        "sampled period zero",
+        "mode = { type = \"continuous\" }",
+        "mode = { type = \"sampled\", period = 0.0 }",
+    ),
+    ("reversed horizon", "start = 0.0", "start = 20.0"),
+    (
+        "too many disturbances",
+        "matched = [",
+        "matched = [{ type = \"zero\" }, ",
+    ),
+    ("no reference", "[reference]", "[not_reference]"),
+    (
+        "surface with DB = 0",
+        "derivatives = \"nominal\"",
+        "derivatives = \"nominal\"\nsurface = [1.0, 0.0, 0.0, 0.0]",
+    ),
+];
+
 #[test]
 fn a_corpus_of_malformed_files_is_rejected() {
     let b = base();
-    let corpus: Vec<(String, String)> = vec![
-        ("empty".into(), String::new()),
-        ("only comments".into(), "# nothing\n".into()),
+    for (what, from, to) in BREAKING_EDITS {
+        assert!(b.contains(from), "{what}: `{from}` is not in the scenario");
+        must_fail(what, &b.replace(from, to), Format::Toml);
+    }
+    let corpus: Vec<(&str, String)> = vec![
+        ("empty", String::new()),
+        ("only comments", "# nothing\n".into()),
+        ("unknown top-level", format!("{b}\n[extra]\nx = 1\n")),
         (
-            "wrong type: table as number".into(),
-            b.replace("end = 10.0", "end = { a = 1 }"),
-        ),
-        (
-            "wrong type: string".into(),
-            b.replace("k = 100.0", "k = \"100\""),
-        ),
-        (
-            "wrong type: bool".into(),
-            b.replace("saturate = false", "saturate = 3"),
-        ),
-        (
-            "wrong type: list".into(),
-            b.replace("J = 0.02", "J = [0.02]"),
-        ),
-        ("nan".into(), b.replace("m = 1.0001", "m = nan")),
-        ("inf".into(), b.replace("g = 9.81", "g = inf")),
-        ("negative".into(), b.replace("k = 100.0", "k = -100.0")),
-        ("zero".into(), b.replace("J = 0.02", "J = 0.0")),
-        (
-            "huge step count".into(),
-            b.replace("step = 1e-5", "step = 1e-300"),
-        ),
-        (
-            "huge output grid".into(),
-            b.replace("output_interval = 1e-3", "output_interval = 1e-300"),
-        ),
-        (
-            "huge float".into(),
-            b.replace("k_pc = 50.0", "k_pc = 1e999"),
-        ),
-        (
-            "huge int".into(),
-            b.replace("k_pc = 50.0", "k_pc = 99999999999999999999999999"),
-        ),
-        ("unknown top-level".into(), format!("{b}\n[extra]\nx = 1\n")),
-        (
-            "unknown field".into(),
-            b.replace("[controller]", "[controller]\ngain = 1"),
-        ),
-        (
-            "unknown plugin".into(),
-            b.replace("type = \"ismh_fjr\"", "type = \"pid\""),
-        ),
-        ("missing type".into(), b.replace("type = \"rk4\"", "")),
-        (
-            "duplicate key".into(),
-            b.replace("k = 100.0", "k = 100.0\nk = 90.0"),
-        ),
-        (
-            "deep nesting".into(),
+            "deep nesting",
             format!(
                 "{b}\n[x]\ny = {}1{}\n",
                 "[".repeat(100_000),
@@ -111,62 +133,10 @@ fn a_corpus_of_malformed_files_is_rejected() {
             ),
         ),
         (
-            "deep tables".into(),
+            "deep tables",
             format!("x = {}1{}\n", "{a = ".repeat(50_000), "}".repeat(50_000)),
         ),
-        (
-            "long key".into(),
-            format!("{} = 1\n", "k".repeat(1_000_000)),
-        ),
-        ("NUL bytes".into(), b.replace("[plant]", "[pl\u{0}ant]")),
-        (
-            "control characters".into(),
-            b.replace("name = ", "name\u{7} = "),
-        ),
-        (
-            "unterminated string".into(),
-            b.replace("name = \"paper_sim1_ismh\"", "name = \"paper"),
-        ),
-        (
-            "bad switching law".into(),
-            b.replace(
-                "switching = { type = \"sign\" }",
-                "switching = { type = \"bang_bang\" }",
-            ),
-        ),
-        (
-            "negative width".into(),
-            b.replace(
-                "switching = { type = \"sign\" }",
-                "switching = { type = \"tanh\", width = -1.0 }",
-            ),
-        ),
-        (
-            "sampled period zero".into(),
-            b.replace(
-                "mode = { type = \"continuous\" }",
-                "mode = { type = \"sampled\", period = 0.0 }",
-            ),
-        ),
-        (
-            "reversed horizon".into(),
-            b.replace("start = 0.0", "start = 20.0"),
-        ),
-        (
-            "too many disturbances".into(),
-            b.replace("matched = [", "matched = [{ type = \"zero\" }, "),
-        ),
-        (
-            "no reference".into(),
-            b.replace("[reference]", "[not_reference]"),
-        ),
-        (
-            "surface with DB = 0".into(),
-            b.replace(
-                "derivatives = \"nominal\"",
-                "derivatives = \"nominal\"\nsurface = [1.0, 0.0, 0.0, 0.0]",
-            ),
-        ),
+        ("long key", format!("{} = 1\n", "k".repeat(1_000_000))),
     ];
     for (what, text) in &corpus {
         must_fail(what, text, Format::Toml);

@@ -1,46 +1,21 @@
 //! The real `ismh` binary: bad input gets a clear error and exit code 2, never a panic
 //! and never partial output; good input writes what the command promises.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod common;
 
-fn ismh(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ismh"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use std::path::Path;
 
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// A fresh temporary folder.
-fn temp(tag: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "ismh-cli-{}-{tag}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use common::{ismh_output as ismh, scenario_file, scenario_text, stderr, stdout, temp};
 
 fn paper_sim1() -> String {
-    std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join("scenarios/paper_sim1_ismh.toml"),
-    )
-    .unwrap()
-    .replace("end = 10.0", "end = 0.05")
+    scenario_text("paper_sim1_ismh", 0.05)
+}
+
+/// `ismh run --out <out> <files…>`.
+fn run_into(out: &Path, files: &[&Path]) -> std::process::Output {
+    let mut args = vec!["run", "--out", out.to_str().unwrap()];
+    args.extend(files.iter().map(|f| f.to_str().unwrap()));
+    ismh(&args)
 }
 
 /// Writes `text` as a scenario, runs `ismh run` on it, and checks the command failed with
@@ -50,12 +25,7 @@ fn rejects(name: &str, text: &[u8], expected: &[&str]) {
     let file = dir.join(name);
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
-    let o = ismh(&[
-        "run",
-        "--out",
-        out.to_str().unwrap(),
-        file.to_str().unwrap(),
-    ]);
+    let o = run_into(&out, &[&file]);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{name}: {err}");
     assert!(!err.contains("panicked"), "{name}: {err}");
@@ -68,26 +38,38 @@ fn rejects(name: &str, text: &[u8], expected: &[&str]) {
     assert_eq!(o.status.code(), Some(2), "{name}: check: {}", stderr(&o));
 }
 
+/// [`rejects`] for the short paper scenario with the first `from` replaced by `to` (which
+/// must be there).
+fn rejects_edit(name: &str, from: &str, to: &str, expected: &[&str]) {
+    let text = paper_sim1().replacen(from, to, 1);
+    assert_ne!(text, paper_sim1(), "{name}: `{from}` not found");
+    rejects(name, text.as_bytes(), expected);
+}
+
 #[test]
 fn syntax_errors_give_line_and_column() {
-    let bad = paper_sim1().replace("[plant]", "[plant");
-    rejects("syntax.toml", bad.as_bytes(), &["line", "column", "[plant"]);
+    rejects_edit(
+        "syntax.toml",
+        "[plant]",
+        "[plant",
+        &["line", "column", "[plant"],
+    );
     let json = r#"{ "simulation": { "end": 1.0 }, "plant": "#;
     rejects("syntax.json", json.as_bytes(), &["line 1", "column"]);
 }
 
 #[test]
 fn unknown_plugin_lists_the_known_ones() {
-    let bad = paper_sim1().replace("type = \"flexible_joint\"", "type = \"fjr\"");
-    rejects(
+    rejects_edit(
         "unknown.toml",
-        bad.as_bytes(),
+        "type = \"flexible_joint\"",
+        "type = \"fjr\"",
         &["unknown variant `fjr`", "flexible_joint"],
     );
-    let bad = paper_sim1().replace("type = \"rk4\"", "type = \"rk5\"");
-    rejects(
+    rejects_edit(
         "unknown_integrator.toml",
-        bad.as_bytes(),
+        "type = \"rk4\"",
+        "type = \"rk5\"",
         &["rk5", "dopri5", "rk4"],
     );
 }
@@ -104,20 +86,19 @@ fn missing_mistyped_and_unknown_fields_are_named() {
         missing.as_bytes(),
         &["missing field `k_pc`"],
     );
-    let mistyped = paper_sim1().replace("k_pc = 50.0", "k_pc = \"fifty\"");
-    rejects(
+    rejects_edit(
         "mistyped.toml",
-        mistyped.as_bytes(),
+        "k_pc = 50.0",
+        "k_pc = \"fifty\"",
         &["controller.k_pc", "number"],
     );
-    let unknown = paper_sim1().replace("g = 9.81", "g = 9.81\nfriction = 0.1");
-    rejects(
+    rejects_edit(
         "unknown_field.toml",
-        unknown.as_bytes(),
+        "g = 9.81",
+        "g = 9.81\nfriction = 0.1",
         &["unknown field `friction`", "`J`"],
     );
-    let no_plant: String = paper_sim1().replace("[plant]", "[plant_]");
-    rejects("no_plant.toml", no_plant.as_bytes(), &["plant"]);
+    rejects_edit("no_plant.toml", "[plant]", "[plant_]", &["plant"]);
 }
 
 #[test]
@@ -147,27 +128,22 @@ fn bad_numbers_name_the_parameter_and_its_range() {
             "amplitude",
         ),
     ] {
-        let text = paper_sim1().replacen(from, to, 1);
-        assert_ne!(text, paper_sim1(), "{from} not found");
-        rejects("numbers.toml", text.as_bytes(), &[said]);
+        rejects_edit("numbers.toml", from, to, &[said]);
     }
 }
 
 #[test]
 fn wrong_dimensions_are_rejected() {
-    let two = paper_sim1().replace(
+    rejects_edit(
+        "dims.toml",
         "unmatched = [{ type = \"sine\", amplitude = 1.0, frequency = 1.0 }]",
         "unmatched = [{ type = \"sine\", amplitude = 1.0, frequency = 1.0 }, { type = \"zero\" }]",
-    );
-    rejects(
-        "dims.toml",
-        two.as_bytes(),
         &["disturbances.unmatched", "expected 1, found 2"],
     );
-    let x0 = paper_sim1().replace("mode = ", "initial_state = [0.0, 0.0]\nmode = ");
-    rejects(
+    rejects_edit(
         "x0.toml",
-        x0.as_bytes(),
+        "mode = ",
+        "initial_state = [0.0, 0.0]\nmode = ",
         &["simulation.initial_state", "expected 4, found 2"],
     );
 }
@@ -193,26 +169,14 @@ fn an_unwritable_out_is_refused_before_any_run() {
     // A regular file where a folder is needed.
     let blocker = dir.join("blocker");
     std::fs::write(&blocker, b"").unwrap();
-    let out = blocker.join("out");
-    let o = ismh(&[
-        "run",
-        "--out",
-        out.to_str().unwrap(),
-        file.to_str().unwrap(),
-    ]);
+    let o = run_into(&blocker.join("out"), &[&file]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("output folder"), "{}", stderr(&o));
     // One good and one bad file: nothing runs, nothing is written.
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, paper_sim1().replace("J = 0.02", "J = 0.0")).unwrap();
     let out = dir.join("out");
-    let o = ismh(&[
-        "run",
-        "--out",
-        out.to_str().unwrap(),
-        file.to_str().unwrap(),
-        bad.to_str().unwrap(),
-    ]);
+    let o = run_into(&out, &[&file, &bad]);
     assert_eq!(o.status.code(), Some(2));
     assert!(!out.exists());
 }
@@ -223,12 +187,7 @@ fn run_writes_trajectory_metrics_and_figures() {
     let file = dir.join("sim.toml");
     std::fs::write(&file, paper_sim1()).unwrap();
     let out = dir.join("out");
-    let o = ismh(&[
-        "run",
-        "--out",
-        out.to_str().unwrap(),
-        file.to_str().unwrap(),
-    ]);
+    let o = run_into(&out, &[&file]);
     assert!(o.status.success(), "{}", stderr(&o));
     let run = out.join("paper_sim1_ismh");
     let csv = std::fs::read_to_string(run.join("trajectory.csv")).unwrap();
@@ -266,14 +225,7 @@ fn compare_overlays_runs_and_tabulates_them() {
     let a = dir.join("a.toml");
     let b = dir.join("b.toml");
     std::fs::write(&a, paper_sim1()).unwrap();
-    let cao = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join("scenarios/paper_sim1_cao_xu.toml"),
-    )
-    .unwrap()
-    .replace("end = 10.0", "end = 0.05");
-    std::fs::write(&b, cao).unwrap();
+    std::fs::write(&b, scenario_text("paper_sim1_cao_xu", 0.05)).unwrap();
     let out = dir.join("out");
     let o = ismh(&[
         "compare",
@@ -305,8 +257,7 @@ fn compare_overlays_runs_and_tabulates_them() {
 
 #[test]
 fn check_and_plugins_report_without_running() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let file = root.join("scenarios/paper_sim1_ismh.toml");
+    let file = scenario_file("paper_sim1_ismh");
     let o = ismh(&["check", file.to_str().unwrap()]);
     assert!(o.status.success());
     let text = stdout(&o);

@@ -2,14 +2,12 @@
 //! step limit or underflows its step size stops with an error naming the time, the
 //! state and the cause, and keeps the partial trajectory, marked as incomplete.
 
-use std::path::Path;
+mod common;
 
 use ismh_scenario::scenario::Scenario;
 
 fn variant(overrides: &[(&str, toml::Value)]) -> Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join("scenarios/paper_sim1_ismh.toml");
+    let path = common::scenario_file("paper_sim1_ismh");
     let text = std::fs::read_to_string(&path).unwrap();
     Scenario::parse_toml_with(&text, &path, overrides).unwrap()
 }
@@ -78,37 +76,27 @@ fn the_step_limit_and_step_underflow_name_time_state_and_cause() {
 
 #[test]
 fn the_command_line_marks_a_partial_run() {
-    let dir = std::env::temp_dir().join(format!("ismh-faults-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::temp("faults");
     let file = dir.join("bounded.toml");
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join("scenarios/paper_sim1_ismh.toml"),
-    )
-    .unwrap()
-    .replace(
-        "output_interval = 1e-3",
-        "output_interval = 1e-3\nstate_bound = 100.0",
-    )
-    // RK4 at 5e-4 s is just outside the stability region of the −6.3·10³ s⁻¹ rotor pole:
-    // the state grows for a few milliseconds before it crosses the bound.
-    .replace("step = 1e-5", "step = 5e-4");
+    let text = std::fs::read_to_string(common::scenario_file("paper_sim1_ismh"))
+        .unwrap()
+        .replace(
+            "output_interval = 1e-3",
+            "output_interval = 1e-3\nstate_bound = 100.0",
+        )
+        // RK4 at 5e-4 s is just outside the stability region of the −6.3·10³ s⁻¹ rotor pole:
+        // the state grows for a few milliseconds before it crosses the bound.
+        .replace("step = 1e-5", "step = 5e-4");
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ismh"))
+    let o = common::ismh()
         .args(["run", "--no-plots", "--quiet", "--out"])
         .arg(&out)
         .arg(&file)
         .output()
         .unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(1),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(String::from_utf8_lossy(&o.stderr).contains("state bound exceeded"));
+    assert_eq!(o.status.code(), Some(1), "{}", common::stderr(&o));
+    assert!(common::stderr(&o).contains("state bound exceeded"));
     let run = out.join("paper_sim1_ismh");
     let metrics: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("metrics.json")).unwrap()).unwrap();

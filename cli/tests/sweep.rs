@@ -1,39 +1,18 @@
 //! Sweeps: determinism across threads and shards, nothing lost when killed, resume,
 //! failures recorded.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use common::{ismh, temp};
 use ismh_sweep::{read_records, RunRecord};
-
-fn ismh() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ismh"))
-}
-
-fn temp(tag: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "ismh-sweep-{}-{tag}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// A short paper scenario (RK4 at h = 1e-4: the sweep cost of the benchmark).
 fn scenario(dir: &Path, end: f64) -> PathBuf {
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join("scenarios/paper_sim1_ismh.toml"),
-    )
-    .unwrap()
-    .replace("end = 10.0", &format!("end = {end}"))
-    .replace("step = 1e-5", "step = 1e-4");
+    let text = common::scenario_text("paper_sim1_ismh", end).replace("step = 1e-5", "step = 1e-4");
     let path = dir.join("base.toml");
     std::fs::write(&path, text).unwrap();
     path
