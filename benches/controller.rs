@@ -31,21 +31,29 @@ fn exogenous(t: f64) -> Exogenous<f64, 1, 1> {
     }
 }
 
-fn started<C: Controller<f64, 4, 1, 1>>(mut controller: C) -> C {
-    let _ = controller.start(0.0, &SVector::zeros(), &exogenous(0.0));
-    controller
+/// The context of a run from x(0) = 0.
+fn started<C: Controller<f64, 4, 1, 1>>(controller: &C) -> C::Context {
+    controller.start(0.0, &SVector::zeros(), &exogenous(0.0)).0
 }
 
 fn evaluate_one<C>(group: &mut BenchmarkGroup<'_, common::Clock>, name: &str, controller: C)
 where
     C: Controller<f64, 4, 1, 1, State = SVector<f64, 1>>,
 {
-    let controller = started(controller);
+    let context = started(&controller);
     let x = Vector4::from(STATE);
     let z = Vector1::new(INTEGRAL);
     let exo = exogenous(T);
     group.bench_function(BenchmarkId::new("evaluate", name), |b| {
-        b.iter(|| controller.evaluate(black_box(T), black_box(&x), black_box(&z), black_box(&exo)))
+        b.iter(|| {
+            controller.evaluate(
+                black_box(&context),
+                black_box(T),
+                black_box(&x),
+                black_box(&z),
+                black_box(&exo),
+            )
+        })
     });
 }
 
@@ -67,6 +75,7 @@ type LoopState = Augmented<SVector<f64, 4>, SVector<f64, 1>>;
 fn closed_loop<'a, C>(
     plant: &'a FlexibleJointRobot<f64>,
     controller: &'a C,
+    context: &'a C::Context,
     actuator: &'a Actuator<f64>,
 ) -> impl Fn(f64, &LoopState) -> LoopState + 'a
 where
@@ -84,7 +93,7 @@ where
                 SVector::zeros()
             },
         };
-        let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
+        let (out, rate) = controller.evaluate(context, t, &y.plant, &y.controller, &exo);
         let (u, _) = actuator.apply(&out.input);
         Augmented {
             plant: plant.dynamics(&y.plant, t, &u, &exo.matched, &exo.unmatched),
@@ -97,10 +106,10 @@ fn rhs_one<C>(group: &mut BenchmarkGroup<'_, common::Clock>, name: &str, control
 where
     C: Controller<f64, 4, 1, 1, State = SVector<f64, 1>>,
 {
-    let controller = started(controller);
+    let context = started(&controller);
     let plant = FlexibleJointRobot::paper();
     let actuator = paper_actuator();
-    let rhs = closed_loop(&plant, &controller, &actuator);
+    let rhs = closed_loop(&plant, &controller, &context, &actuator);
     let y = Augmented {
         plant: Vector4::from(STATE),
         controller: Vector1::new(INTEGRAL),

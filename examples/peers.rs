@@ -557,15 +557,16 @@ type LoopState = Augmented<SVector<f64, 4>, SVector<f64, 1>>;
 /// The FJR iSMH controller of simulation 1 with the smooth law −Γ tanh(ξ/0.1).
 const TANH_WIDTH: f64 = 0.1;
 
-fn tanh_controller() -> Result<IsmhFjr<f64, SineReference<f64>>, Error> {
+/// The controller and the context of its run from x(0) = 0.
+fn tanh_controller() -> Result<(IsmhFjr<f64, SineReference<f64>>, SVector<f64, 4>), Error> {
     let params = IsmhFjrParams {
         switching: SwitchingFunction::Tanh { width: TANH_WIDTH },
         ..IsmhFjrParams::paper_sim1()
     };
-    let mut c = params.build(SineReference::paper())?;
+    let c = params.build(SineReference::paper())?;
     let exo = exogenous(&paper_matched(), &paper_unmatched(), 0.0);
-    let _ = c.start(0.0, &SVector::zeros(), &exo);
-    Ok(c)
+    let (context, _) = c.start(0.0, &SVector::zeros(), &exo);
+    Ok((c, context))
 }
 
 fn exogenous(w_m: &[Square<f64>; 1], w_u: &[Sine<f64>; 1], t: f64) -> Exogenous<f64, 1, 1> {
@@ -596,6 +597,7 @@ where
 /// The right-hand side `Simulator::run_continuous` integrates, for any FJR controller.
 fn closed_loop<'a, C>(
     controller: &'a C,
+    context: &'a C::Context,
     plant: &'a FlexibleJointRobot<f64>,
     actuator: &'a Actuator<f64>,
 ) -> impl Fn(f64, &LoopState) -> LoopState + 'a
@@ -605,7 +607,7 @@ where
     let (w_m, w_u) = (paper_matched(), paper_unmatched());
     move |t, y| {
         let exo = exogenous_for(controller, &w_m, &w_u, t);
-        let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
+        let (out, rate) = controller.evaluate(context, t, &y.plant, &y.controller, &exo);
         let (u, _) = actuator.apply(&out.input);
         Augmented {
             plant: plant.dynamics(&y.plant, t, &u, &exo.matched, &exo.unmatched),
@@ -657,9 +659,9 @@ fn section_integrators(args: &Args) -> Result<Value, Error> {
         rows.push(compare_problem(&problems::LOGISTIC, tol, reps)?);
         rows.push(compare_problem(&problems::GAUSSIAN, tol, reps)?);
     }
-    let controller = tanh_controller()?;
+    let (controller, context) = tanh_controller()?;
     let (plant, actuator) = (FlexibleJointRobot::paper(), paper_actuator());
-    let rhs = closed_loop(&controller, &plant, &actuator);
+    let rhs = closed_loop(&controller, &context, &plant, &actuator);
     let fjr_tols: &[f64] = if args.quick {
         &[1e-6]
     } else {
@@ -939,9 +941,9 @@ fn section_python(args: &Args) -> Result<Value, Error> {
 
     // solve_ivp RK45 vs our Dopri5 on the tanh closed loop.
     let rk45 = &py["rk45"];
-    let controller = tanh_controller()?;
+    let (controller, context) = tanh_controller()?;
     let (plant, actuator) = (FlexibleJointRobot::paper(), paper_actuator());
-    let rhs = closed_loop(&controller, &plant, &actuator);
+    let rhs = closed_loop(&controller, &context, &plant, &actuator);
     let run_dopri5 = |tol_r: f64, tol_a: f64| -> Result<(LoopState, StepStats), ismh::Error> {
         let d = Dopri5::new(tol_r, tol_a)?.with_max_steps(u64::MAX / 4)?;
         let mut stats = StepStats::default();

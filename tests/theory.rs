@@ -262,7 +262,7 @@ fn closed_loop_eigenvalues_match_the_certificate_spec() {
         let b = Vector4::new(0.0, 0.0, 0.0, -1.0 / p.model.j);
         let mut k = nalgebra::RowVector4::zeros();
         for i in 0..4 {
-            let u: SVector<f64, 1> = controller.nominal.control(
+            let u: SVector<f64, 1> = controller.nominal().control(
                 &system,
                 &Vector4::from_fn(|r, _| f64::from(r == i)),
                 0.0,
@@ -281,7 +281,7 @@ fn generic_hinf_law_reduces_to_equation_50() {
     let p = IsmhFjrParams::<f64>::paper_sim1();
     let controller = p.build(PaperSimulation::One.reference()).unwrap();
     let x = Vector4::new(0.3, -1.0, 0.02, 0.5);
-    let u: SVector<f64, 1> = controller.nominal.control(&p.error_system(), &x, 0.0);
+    let u: SVector<f64, 1> = controller.nominal().control(&p.error_system(), &x, 0.0);
     let closed = (p.beta6 * x[2] + p.beta4 * x[3]) / (2.0 * p.model.j);
     assert!((u[0] - closed).abs() < 1e-12 * closed.abs());
 }

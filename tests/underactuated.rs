@@ -114,7 +114,7 @@ fn cart_pole_is_stabilised_from_a_tilt_under_both_disturbances() {
         let bound = params.gain_requirement(&s.state, w_m, w_u).unwrap();
         assert!(gamma > bound, "Γ = {gamma} ≤ {bound} at {:?}", s.state);
         // The discrete-time sliding band: one step moves s by at most h|DB|(Γ + W).
-        let db = controller.surface.db(&controller.system, &s.state, s.t)[(0, 0)];
+        let db = controller.surface().db(controller.system(), &s.state, s.t)[(0, 0)];
         band = band.max(h * db.abs() * (gamma + bound));
     }
     assert!(

@@ -212,13 +212,13 @@ impl<const N: usize, const S: usize> IsmhArmParams<N, S> {
         };
         let design = design_storage(&system, &lin, &surface, &weights)?;
         let hinf = design.solution.controller()?;
-        let controller = IsmHinfRegulator {
-            name: "ismh_arm".into(),
+        let controller = IsmHinfRegulator::new(
+            "ismh_arm",
             system,
-            surface: surface.clone(),
-            switching: SwitchingLaw::new(self.switching_gain, self.switching)?,
-            nominal: hinf,
-        };
+            surface.clone(),
+            SwitchingLaw::new(self.switching_gain, self.switching)?,
+            hinf,
+        );
         let certificate = RegulatorCertificate {
             system,
             surface,

@@ -176,13 +176,13 @@ impl IsmhCartPoleParams {
         };
         let design = design_storage(&system, &lin, &surface, &weights)?;
         let hinf = design.solution.controller()?;
-        let controller = IsmHinfRegulator {
-            name: "ismh_cart_pole".into(),
+        let controller = IsmHinfRegulator::new(
+            "ismh_cart_pole",
             system,
-            surface: surface.clone(),
-            switching: SwitchingLaw::new(self.switching_gain, self.switching)?,
-            nominal: hinf,
-        };
+            surface.clone(),
+            SwitchingLaw::new(self.switching_gain, self.switching)?,
+            hinf,
+        );
         let certificate = RegulatorCertificate {
             system,
             surface,

@@ -20,7 +20,7 @@
 //! let violated: Vec<_> = ismh.conditions(1.0, 1.0)?.into_iter().filter(|c| !c.holds()).collect();
 //! assert!(!violated.is_empty());
 //! let controller = ismh.build(SineReference::paper())?;
-//! assert_eq!(controller.name, "ismh");
+//! assert_eq!(controller.name(), "ismh");
 //! let cao_xu = CaoXuFjrParams::<f64>::paper_sim1();
 //! assert!(cao_xu.conditions(1.0, 1.0)?.iter().all(|c| c.holds())); // ρ = 6 > 1
 //! # Ok::<(), ismh::Error>(())

@@ -104,18 +104,57 @@ where
 
 /// The ISM + H∞ regulator of the module docs, generic over the plant `S` and the
 /// nominal feedback `H` (usually [`NonlinearHInf`] with a Riccati storage).
+///
+/// Read-only once assembled (parts through accessors); the initial error e(t0) that
+/// anchors the surface is the run's context ([`Controller::start`], docs/method.md §2).
 #[derive(Clone, Debug)]
 pub struct IsmHinfRegulator<T: Scalar, S, H, const N: usize, const M: usize> {
-    /// Name used in files and tables.
-    pub name: String,
+    name: String,
+    system: PreFeedbackSystem<T, S, N, M>,
+    surface: IntegralSlidingSurface<T, N, M>,
+    switching: SwitchingLaw<T, M>,
+    nominal: H,
+}
+
+impl<T: Scalar, S, H, const N: usize, const M: usize> IsmHinfRegulator<T, S, H, N, M> {
+    /// Assembles the regulator: its name for files and tables, the plant with its
+    /// pre-feedback in error coordinates, the integral sliding surface on that error
+    /// system, the switching law u1 and the nominal feedback u0.
+    pub fn new(
+        name: impl Into<String>,
+        system: PreFeedbackSystem<T, S, N, M>,
+        surface: IntegralSlidingSurface<T, N, M>,
+        switching: SwitchingLaw<T, M>,
+        nominal: H,
+    ) -> Self {
+        IsmHinfRegulator {
+            name: name.into(),
+            system,
+            surface,
+            switching,
+            nominal,
+        }
+    }
+
     /// The plant with its pre-feedback, in error coordinates.
-    pub system: PreFeedbackSystem<T, S, N, M>,
+    pub fn system(&self) -> &PreFeedbackSystem<T, S, N, M> {
+        &self.system
+    }
+
     /// The integral sliding surface on the error system.
-    pub surface: IntegralSlidingSurface<T, N, M>,
+    pub fn surface(&self) -> &IntegralSlidingSurface<T, N, M> {
+        &self.surface
+    }
+
     /// The switching law u1.
-    pub switching: SwitchingLaw<T, M>,
+    pub fn switching(&self) -> &SwitchingLaw<T, M> {
+        &self.switching
+    }
+
     /// The nominal feedback u0.
-    pub nominal: H,
+    pub fn nominal(&self) -> &H {
+        &self.nominal
+    }
 }
 
 impl<T, S, H, const N: usize, const M: usize> IsmHinfRegulator<T, S, H, N, M>
@@ -153,6 +192,8 @@ where
     H: HInfController<T, N, M>,
 {
     type State = SVector<T, M>;
+    /// The initial error e(t0) = x(t0) − x* the surface is anchored at.
+    type Context = SVector<T, N>;
     type TimeTerms = ();
 
     fn name(&self) -> &str {
@@ -161,15 +202,19 @@ where
 
     fn time_terms(&self, _t: T) {}
 
-    fn start(&mut self, _t0: T, x0: &SVector<T, N>, _exo: &Exogenous<T, M, P>) -> Self::State {
-        let e0 = x0 - self.system.setpoint;
-        self.surface.start(&e0);
-        SVector::zeros()
+    fn start(
+        &self,
+        _t0: T,
+        x0: &SVector<T, N>,
+        _exo: &Exogenous<T, M, P>,
+    ) -> (SVector<T, N>, Self::State) {
+        (x0 - self.system.setpoint, SVector::zeros())
     }
 
     #[inline]
     fn evaluate_with(
         &self,
+        e0: &SVector<T, N>,
         t: T,
         _: &(),
         x: &SVector<T, N>,
@@ -178,7 +223,7 @@ where
     ) -> (ControlOutput<T, N, M>, Self::State) {
         let e = x - self.system.setpoint;
         let u0: SVector<T, M> = self.nominal.control(&self.system, &e, t);
-        let s = self.surface.value(&e, integral);
+        let s = self.surface.value(e0, &e, integral);
         let xi = self.surface.switching_direction(&self.system, &e, t, &s);
         let u1 = self.switching.apply(&xi, &s);
         let rate = self.surface.integral_rate(&self.system, &e, t, &u0);

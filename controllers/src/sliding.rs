@@ -18,25 +18,22 @@ use crate::backstepping::{Backstepping, DerivativeModel};
 
 /// A sliding-mode tracking controller for the flexible-joint robot, generic over the
 /// reference `R` and the nominal feedback `H`.
+///
+/// Read-only once assembled: the parts are reached through accessors, and the linear
+/// algebra derived from them is formed once by [`FjrSlidingController::new`], so it
+/// cannot go stale. What belongs to a run — the initial error x(t0) anchoring the surface
+/// and the integral ζ — is the simulator's ([`Controller::start`]; docs/method.md §2, §4).
 #[derive(Clone, Debug)]
 pub struct FjrSlidingController<T: Scalar, R, H> {
-    /// Name used in files and tables.
-    pub name: String,
-    /// Backstepping errors and nominal torque.
-    pub backstepping: Backstepping<T>,
-    /// The integral sliding surface on the error system.
-    pub surface: IntegralSlidingSurface<T, 4, 1>,
-    /// The switching law u1.
-    pub switching: SwitchingLaw<T, 1>,
-    /// The nominal feedback u0.
-    pub nominal: H,
-    /// When set, u0 is applied only for t ≥ `nominal_from` and is zero before (Figure 7
-    /// switches the H∞ term on at 2.5 s).
-    pub nominal_from: Option<T>,
-    /// The link reference q_d.
-    pub reference: R,
+    name: String,
+    backstepping: Backstepping<T>,
+    surface: IntegralSlidingSurface<T, 4, 1>,
+    switching: SwitchingLaw<T, 1>,
+    nominal: H,
+    nominal_from: Option<T>,
+    reference: R,
     /// The linear algebra of u0, ξ and ζ̇ on the error system, formed from the parts
-    /// by [`FjrSlidingController::new`] and again by every [`Controller::start`].
+    /// by [`FjrSlidingController::new`].
     compiled: Compiled<T>,
 }
 
@@ -72,7 +69,10 @@ impl<T: Scalar> Compiled<T> {
 }
 
 impl<T: Scalar, R, H: HInfController<T, 4, 1>> FjrSlidingController<T, R, H> {
-    /// Assembles the controller from its parts.
+    /// Assembles the controller from its parts: the backstepping errors and nominal
+    /// torque, the integral sliding surface on the error system, the switching law u1,
+    /// the nominal feedback u0 — applied only for t ≥ `nominal_from` when that is set
+    /// (Figure 7 switches the H∞ term on at 2.5 s) — and the link reference q_d.
     pub fn new(
         name: impl Into<String>,
         backstepping: Backstepping<T>,
@@ -95,6 +95,43 @@ impl<T: Scalar, R, H: HInfController<T, 4, 1>> FjrSlidingController<T, R, H> {
     }
 }
 
+impl<T: Scalar, R, H> FjrSlidingController<T, R, H> {
+    /// Name used in files and tables.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Backstepping errors and nominal torque.
+    pub fn backstepping(&self) -> &Backstepping<T> {
+        &self.backstepping
+    }
+
+    /// The integral sliding surface on the error system.
+    pub fn surface(&self) -> &IntegralSlidingSurface<T, 4, 1> {
+        &self.surface
+    }
+
+    /// The switching law u1.
+    pub fn switching(&self) -> &SwitchingLaw<T, 1> {
+        &self.switching
+    }
+
+    /// The nominal feedback u0.
+    pub fn nominal(&self) -> &H {
+        &self.nominal
+    }
+
+    /// From when u0 is applied (always when `None`).
+    pub fn nominal_from(&self) -> Option<T> {
+        self.nominal_from
+    }
+
+    /// The link reference q_d.
+    pub fn reference(&self) -> &R {
+        &self.reference
+    }
+}
+
 impl<T, R, H> Controller<T, 4, 1, 1> for FjrSlidingController<T, R, H>
 where
     T: Scalar,
@@ -102,6 +139,8 @@ where
     H: HInfController<T, 4, 1>,
 {
     type State = SVector<T, 1>;
+    /// The initial tracking error x(t0) the surface is anchored at.
+    type Context = SVector<T, 4>;
     /// The reference jet (q_d, q̇_d, q̈_d, q_d⁽³⁾, q_d⁽⁴⁾).
     type TimeTerms = [T; 5];
 
@@ -114,20 +153,25 @@ where
         self.reference.jet(t)
     }
 
-    fn start(&mut self, t0: T, x0: &SVector<T, 4>, exo: &Exogenous<T, 1, 1>) -> Self::State {
-        self.compiled = Compiled::new(&self.backstepping, &self.surface, &self.nominal);
+    fn start(
+        &self,
+        t0: T,
+        x0: &SVector<T, 4>,
+        exo: &Exogenous<T, 1, 1>,
+    ) -> (SVector<T, 4>, Self::State) {
         let jet = self.time_terms(t0);
         let e = self
             .backstepping
             .errors(x0, &jet, exo.unmatched[0], exo.unmatched_rate[0]);
-        self.surface.start(&e.x);
-        SVector::zeros()
+        (e.x, SVector::zeros())
     }
 
-    /// The control at (t, X) with surface integral ζ = `state`.
+    /// The control at (t, X) with surface integral ζ = `state`, in the run that started
+    /// at the error `x0` = x(t0).
     #[inline(always)]
     fn evaluate_with(
         &self,
+        x0: &SVector<T, 4>,
         t: T,
         jet: &[T; 5],
         x: &SVector<T, 4>,
@@ -146,7 +190,7 @@ where
         } else {
             SVector::zeros()
         };
-        let s = self.surface.value(&e.x, state);
+        let s = self.surface.value(x0, &e.x, state);
         let xi = c.db.transpose() * s;
         let u1 = self.switching.apply(&xi, &s);
         let tau = self.backstepping.nominal_torque(x, &e) + u0[0] + u1[0];
@@ -184,7 +228,7 @@ mod tests {
     /// itself (with its divisions by m and J): u0 = −½Bᵀ∇V, ξ = (DB)ᵀs, ζ̇ = D(f + B u0).
     #[test]
     fn compiled_algebra_agrees_with_the_generic_parts() {
-        let mut c = IsmhFjrParams::<f64>::paper_sim1()
+        let c = IsmhFjrParams::<f64>::paper_sim1()
             .build(SineReference::paper())
             .unwrap();
         let exo = Exogenous {
@@ -192,8 +236,8 @@ mod tests {
             unmatched: Vector1::new(0.3),
             unmatched_rate: Vector1::new(-0.2),
         };
-        c.start(0.0, &Vector4::new(0.1, 0.0, -0.1, 0.2), &exo);
-        let system = c.backstepping.error_system;
+        let (x0, _) = c.start(0.0, &Vector4::new(0.1, 0.0, -0.1, 0.2), &exo);
+        let system = c.backstepping().error_system;
         let lin = system.linear();
         for x in [
             Vector4::new(0.3, -0.2, 0.1, 0.5),
@@ -206,30 +250,31 @@ mod tests {
             (0.7, Vector4::new(0.2, -0.5, 0.4, 1.5), 0.03),
             (2.9, Vector4::new(-0.4, 1.1, -0.9, -2.0), -0.2),
         ] {
-            let (out, rate) = c.evaluate(t, &x, &Vector1::new(zeta), &exo);
+            let (out, rate) = c.evaluate(&x0, t, &x, &Vector1::new(zeta), &exo);
             // The contract of the time terms: evaluate_with(t, time_terms(t)) = evaluate(t).
             let jet = c.time_terms(t);
-            assert_eq!(jet, c.reference.jet(t));
-            let with = c.evaluate_with(t, &jet, &x, &Vector1::new(zeta), &exo);
+            assert_eq!(jet, c.reference().jet(t));
+            let with = c.evaluate_with(&x0, t, &jet, &x, &Vector1::new(zeta), &exo);
             assert_eq!(with, (out, rate), "evaluate_with at t = {t}");
             let e = out.error;
-            let u0: SVector<f64, 1> = c.nominal.control(&system, &e, t);
-            let s = c.surface.value(&e, &Vector1::new(zeta));
-            let xi = c.surface.switching_direction(&system, &e, t, &s);
-            let rate_generic = c.surface.integral_rate(&system, &e, t, &u0);
+            let u0: SVector<f64, 1> = c.nominal().control(&system, &e, t);
+            let s = c.surface().value(&x0, &e, &Vector1::new(zeta));
+            let xi = c.surface().switching_direction(&system, &e, t, &s);
+            let rate_generic = c.surface().integral_rate(&system, &e, t, &u0);
             let scale = 1.0 + u0[0].abs() + rate_generic[0].abs();
             assert!((out.nominal - u0).amax() <= 1e-13 * scale, "u0 at t = {t}");
             assert!(
                 (rate - rate_generic).amax() <= 1e-13 * scale,
                 "ζ̇ at t = {t}"
             );
-            assert_eq!(out.switching, c.switching.apply(&xi, &s), "u1 at t = {t}");
+            assert_eq!(out.switching, c.switching().apply(&xi, &s), "u1 at t = {t}");
         }
         // Cao–Xu has no nominal feedback: u0 = 0 everywhere.
         let cx = CaoXuFjrParams::<f64>::paper_sim1()
             .build(SineReference::paper())
             .unwrap();
         let (out, _) = cx.evaluate(
+            &Vector4::zeros(),
             0.4,
             &Vector4::new(0.2, 0.1, 0.0, 0.3),
             &Vector1::new(0.0),

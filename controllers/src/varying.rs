@@ -184,20 +184,65 @@ impl<T: Scalar> VaryingBackstepping<T> {
 /// The controller: backstepping with k(t), ISM on x4, H∞ feedback from storage `V`
 /// ([`HarmonicQuadraticStorage`] for the periodic design, [`QuadraticStorage`] for the
 /// frozen one).
+///
+/// Read-only once assembled (parts through accessors); the initial error x(t0) that
+/// anchors the surface is the run's context ([`Controller::start`], docs/method.md §2).
 #[derive(Clone, Debug)]
 pub struct FjrVaryingController<T: Scalar, R, V> {
-    /// Name used in files and tables.
-    pub name: String,
+    name: String,
+    backstepping: VaryingBackstepping<T>,
+    surface: IntegralSlidingSurface<T, 4, 1>,
+    switching: SwitchingLaw<T, 1>,
+    nominal: NonlinearHInf<T, V>,
+    reference: R,
+}
+
+impl<T: Scalar, R, V> FjrVaryingController<T, R, V> {
+    /// Assembles the controller: its name for files and tables, the backstepping with
+    /// k(t), the integral sliding surface on the error system, the switching law u1,
+    /// the nominal H∞ feedback u0 = −½Bᵀ∇V(x, t) and the link reference q_d.
+    pub fn new(
+        name: impl Into<String>,
+        backstepping: VaryingBackstepping<T>,
+        surface: IntegralSlidingSurface<T, 4, 1>,
+        switching: SwitchingLaw<T, 1>,
+        nominal: NonlinearHInf<T, V>,
+        reference: R,
+    ) -> Self {
+        FjrVaryingController {
+            name: name.into(),
+            backstepping,
+            surface,
+            switching,
+            nominal,
+            reference,
+        }
+    }
+
     /// Backstepping errors and nominal torque.
-    pub backstepping: VaryingBackstepping<T>,
+    pub fn backstepping(&self) -> &VaryingBackstepping<T> {
+        &self.backstepping
+    }
+
     /// The integral sliding surface on the error system.
-    pub surface: IntegralSlidingSurface<T, 4, 1>,
+    pub fn surface(&self) -> &IntegralSlidingSurface<T, 4, 1> {
+        &self.surface
+    }
+
     /// The switching law u1.
-    pub switching: SwitchingLaw<T, 1>,
-    /// The nominal H∞ feedback u0 = −½Bᵀ∇V(x, t).
-    pub nominal: NonlinearHInf<T, V>,
+    pub fn switching(&self) -> &SwitchingLaw<T, 1> {
+        &self.switching
+    }
+
+    /// The nominal H∞ feedback u0.
+    pub fn nominal(&self) -> &NonlinearHInf<T, V> {
+        &self.nominal
+    }
+
     /// The link reference q_d.
-    pub reference: R,
+    pub fn reference(&self) -> &R {
+        &self.reference
+    }
 }
 
 impl<T, R, V> Controller<T, 4, 1, 1> for FjrVaryingController<T, R, V>
@@ -207,6 +252,8 @@ where
     V: StorageFunction<T, 4>,
 {
     type State = SVector<T, 1>;
+    /// The initial tracking error x(t0) the surface is anchored at.
+    type Context = SVector<T, 4>;
     /// The reference jet (q_d, q̇_d, q̈_d, q_d⁽³⁾, q_d⁽⁴⁾).
     type TimeTerms = [T; 5];
 
@@ -222,18 +269,23 @@ where
         self.backstepping.derivatives == DerivativeModel::Exact
     }
 
-    fn start(&mut self, t0: T, x0: &SVector<T, 4>, exo: &Exogenous<T, 1, 1>) -> Self::State {
+    fn start(
+        &self,
+        t0: T,
+        x0: &SVector<T, 4>,
+        exo: &Exogenous<T, 1, 1>,
+    ) -> (SVector<T, 4>, Self::State) {
         let jet = self.time_terms(t0);
         let e = self
             .backstepping
             .errors(x0, &jet, t0, exo.unmatched[0], exo.unmatched_rate[0]);
-        self.surface.start(&e.x);
-        SVector::zeros()
+        (e.x, SVector::zeros())
     }
 
     #[inline]
     fn evaluate_with(
         &self,
+        x0: &SVector<T, 4>,
         t: T,
         jet: &[T; 5],
         plant: &SVector<T, 4>,
@@ -245,7 +297,7 @@ where
             .errors(plant, jet, t, exo.unmatched[0], exo.unmatched_rate[0]);
         let system = &self.backstepping.error_system;
         let u0: SVector<T, 1> = self.nominal.control(system, &e.x, t);
-        let s = self.surface.value(&e.x, integral);
+        let s = self.surface.value(x0, &e.x, integral);
         let xi = self.surface.switching_direction(system, &e.x, t, &s);
         let u1 = self.switching.apply(&xi, &s);
         let tau = self.backstepping.nominal_torque(plant, &e, t) + u0[0] + u1[0];
@@ -470,14 +522,14 @@ impl IsmhFjrVaryingParams {
     ) -> Result<FjrVaryingController<f64, R, HarmonicQuadraticStorage<f64, 4>>> {
         let design = self.design()?;
         let (backstepping, surface, switching) = self.parts()?;
-        Ok(FjrVaryingController {
-            name: "ismh_fjr_varying".into(),
+        Ok(FjrVaryingController::new(
+            "ismh_fjr_varying",
             backstepping,
             surface,
             switching,
-            nominal: NonlinearHInf::new(design.storage, self.gamma)?,
+            NonlinearHInf::new(design.storage, self.gamma)?,
             reference,
-        })
+        ))
     }
 
     /// The controller with the frozen storage P0 (the time average of P(t)).
@@ -490,14 +542,14 @@ impl IsmhFjrVaryingParams {
     ) -> Result<FjrVaryingController<f64, R, QuadraticStorage<f64, 4>>> {
         let design = self.design()?;
         let (backstepping, surface, switching) = self.parts()?;
-        Ok(FjrVaryingController {
-            name: "ismh_fjr_varying_frozen".into(),
+        Ok(FjrVaryingController::new(
+            "ismh_fjr_varying_frozen",
             backstepping,
             surface,
             switching,
-            nominal: NonlinearHInf::new(design.storage.frozen(), self.gamma)?,
+            NonlinearHInf::new(design.storage.frozen(), self.gamma)?,
             reference,
-        })
+        ))
     }
 
     /// The ISM gain condition Γ > W_m + ‖(DB)⁻¹DB⊥‖∞ W_u (= W_m here: D B⊥ = 0), exact

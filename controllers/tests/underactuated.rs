@@ -63,7 +63,7 @@ fn cart_pole_storage_zeroes_the_linear_hji_up_to_the_margin_and_refuses_small_ga
     assert_linear_hji_is_minus_margin(&d.design, &w, params.margin);
     // D = B(0)⁺ annihilates the unmatched channel at the upright: g1(0) = B⊥(0).
     let zero = Vector4::zeros();
-    let bp = AffineSystem::<f64, 4, 1, 1>::unmatched_matrix(&d.controller.system, &zero, 0.0);
+    let bp = AffineSystem::<f64, 4, 1, 1>::unmatched_matrix(d.controller.system(), &zero, 0.0);
     assert!((d.design.g1 - bp).amax() < 1e-14 * bp.amax());
     // Below γ* the design is refused, naming the parameter.
     let bracket = d.design.problem.optimal_gamma(1e4, 1e-4).unwrap();
@@ -192,7 +192,7 @@ fn arm_design_is_multi_input_with_orthogonal_surface_and_certified_near_the_set_
     let params = IsmhArmParams::default_design();
     let d = params.design().unwrap();
     let arm = params.arm();
-    let surface = &d.controller.surface;
+    let surface = d.controller.surface();
     // DB = J⁻¹ (2 × 2) and D B⊥ = 0 at any state: Γ > W_m is the exact condition.
     let mut seed = 17u64;
     for _ in 0..20 {
@@ -444,9 +444,9 @@ fn backstepping_with_varying_stiffness_gives_the_claimed_error_system() {
     );
     assert!((a.x - b.x).amax() < 1e-12 && (a.theta_d_ddot - b.theta_d_ddot).abs() < 1e-10);
     // The sliding surface of the controller is the rotor-velocity error.
-    let mut c = params.build(reference).unwrap();
-    let s0 = ismh::Controller::start(
-        &mut c,
+    let c = params.build(reference).unwrap();
+    let (x0, s0) = ismh::Controller::start(
+        &c,
         0.0,
         &x,
         &ismh::Exogenous {
@@ -455,8 +455,5 @@ fn backstepping_with_varying_stiffness_gives_the_claimed_error_system() {
             unmatched_rate: Vector1::new(1.0),
         },
     );
-    assert_eq!(
-        c.surface.value(&{ *c.surface.initial_error() }, &s0)[0],
-        0.0
-    );
+    assert_eq!(c.surface().value(&x0, &x0, &s0)[0], 0.0);
 }

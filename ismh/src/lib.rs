@@ -33,12 +33,11 @@
 //!     fn input_matrix(&self, _: &SVector<f64, 1>, _: f64) -> SMatrix<f64, 1, 1> { Matrix1::new(1.0) }
 //!     fn unmatched_matrix(&self, _: &SVector<f64, 1>, _: f64) -> SMatrix<f64, 1, 0> { SMatrix::zeros() }
 //! }
-//! let mut surface = IntegralSlidingSurface::new(Matrix1::new(1.0));
+//! let surface = IntegralSlidingSurface::new(Matrix1::new(1.0));
 //! let x0 = Vector1::new(0.5);
-//! surface.start(&x0);
 //! let hinf = NonlinearHInf::new(QuadraticStorage::new(Matrix1::new(6.0))?, 1.0)?;
 //! let u0: SVector<f64, 1> = hinf.control(&Unstable, &x0, 0.0); // −½·6·x = −1.5
-//! let s = surface.value(&x0, &Vector1::zeros());                 // s(t0) = 0
+//! let s = surface.value(&x0, &x0, &Vector1::zeros());           // s(t0) = 0
 //! let xi = surface.switching_direction(&Unstable, &x0, 0.0, &s);
 //! let law = SwitchingLaw::new(2.0, SwitchingFunction::Sign)?;
 //! assert_eq!(u0[0], -1.5);

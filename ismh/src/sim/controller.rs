@@ -3,8 +3,15 @@
 //! A controller reads the plant state and returns the plant input together with the
 //! quantities the theory talks about (tracking error, sliding variable s, the nominal
 //! part u0 and the switching part u1), so that every figure of merit of spec §9 can be
-//! computed without knowing the controller. Its internal state (for ISM, the integral of
-//! spec \[9\]) is an explicit [`OdeState`] that the simulator advances.
+//! computed without knowing the controller.
+//!
+//! Settings apart from run state (the System/Context split of Drake's systems framework):
+//! a controller is read-only once built — [`Controller::start`] takes `&self` — and what
+//! belongs to one run the simulator owns: the run's constants ([`Controller::Context`],
+//! e.g. the initial error x(t0) that anchors the integral sliding surface, docs/method.md
+//! §2 \[9\]) and the internal state advanced with the plant ([`Controller::State`], for
+//! ISM the integral ζ of \[9\], an explicit [`OdeState`]), as an integrator keeps its
+//! settings apart from its per-run workspace.
 
 use nalgebra::SVector;
 
@@ -49,12 +56,24 @@ pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> 
     /// Internal state advanced by the simulator (use `SVector<T, 0>` for none).
     type State: OdeState<T>;
 
+    /// What a run fixes at its start and keeps to its end, owned by the simulator and
+    /// passed to every evaluation (use `()` for nothing). For ISM: the initial error
+    /// x(t0) with s(t0) = 0 (docs/method.md §2 \[9\]).
+    type Context;
+
     /// Short name for files and tables, e.g. `"ismh"`.
     fn name(&self) -> &str;
 
-    /// Prepares a run starting at (t0, x0) and returns the initial internal state.
-    /// For ISM this fixes x(t0) so that s(t0) = 0 (spec \[9\]).
-    fn start(&mut self, t0: T, x0: &SVector<T, N>, exogenous: &Exogenous<T, M, P>) -> Self::State;
+    /// The run's context and initial internal state for a run starting at (t0, x0); the
+    /// controller itself is not changed, so one controller serves any number of runs.
+    /// For ISM the context is x(t0), so that s(t0) = 0 with ζ(t0) = 0 (docs/method.md §2
+    /// \[9\]).
+    fn start(
+        &self,
+        t0: T,
+        x0: &SVector<T, N>,
+        exogenous: &Exogenous<T, M, P>,
+    ) -> (Self::Context, Self::State);
 
     /// What the controller computes from the time alone, e.g. its reference and the
     /// reference's derivatives (use `()` for nothing). The simulator computes it once per
@@ -66,10 +85,12 @@ pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> 
     /// The time terms at t (for `TimeTerms = ()`: `fn time_terms(&self, _: T) {}`).
     fn time_terms(&self, t: T) -> Self::TimeTerms;
 
-    /// The control at (t, x) and the rate of the internal state, with the time terms
-    /// `terms = self.time_terms(t)` already computed.
+    /// The control at (t, x) and the rate of the internal state, in the run of `context`
+    /// (from [`Controller::start`]), with the time terms `terms = self.time_terms(t)`
+    /// already computed.
     fn evaluate_with(
         &self,
+        context: &Self::Context,
         t: T,
         terms: &Self::TimeTerms,
         x: &SVector<T, N>,
@@ -77,16 +98,17 @@ pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> 
         exogenous: &Exogenous<T, M, P>,
     ) -> (ControlOutput<T, N, M>, Self::State);
 
-    /// The control at (t, x) and the rate of the internal state.
+    /// The control at (t, x) and the rate of the internal state, in the run of `context`.
     #[inline(always)]
     fn evaluate(
         &self,
+        context: &Self::Context,
         t: T,
         x: &SVector<T, N>,
         state: &Self::State,
         exogenous: &Exogenous<T, M, P>,
     ) -> (ControlOutput<T, N, M>, Self::State) {
-        self.evaluate_with(t, &self.time_terms(t), x, state, exogenous)
+        self.evaluate_with(context, t, &self.time_terms(t), x, state, exogenous)
     }
 
     /// Whether [`Controller::evaluate`] reads `exogenous.unmatched_rate` (ẇ_u), as an

@@ -276,8 +276,11 @@ pub struct RunBuffers<T: Scalar, const N: usize, const M: usize, const P: usize>
 ///     type TimeTerms = ();
 ///     fn time_terms(&self, _: f64) {}
 ///     fn name(&self) -> &str { "pd" }
-///     fn start(&mut self, _: f64, _: &SVector<f64, 2>, _: &Exogenous<f64, 1, 1>) -> Self::State { SVector::zeros() }
-///     fn evaluate_with(&self, _: f64, _: &(), x: &SVector<f64, 2>, _: &Self::State,
+///     type Context = ();
+///     fn start(&self, _: f64, _: &SVector<f64, 2>, _: &Exogenous<f64, 1, 1>) -> ((), Self::State) {
+///         ((), SVector::zeros())
+///     }
+///     fn evaluate_with(&self, _: &(), _: f64, _: &(), x: &SVector<f64, 2>, _: &Self::State,
 ///         _: &Exogenous<f64, 1, 1>) -> (ControlOutput<f64, 2, 1>, Self::State) {
 ///         let u = Vector1::new(-4.0 * x[0] - 4.0 * x[1]);
 ///         (ControlOutput { input: u, nominal: u, switching: Vector1::zeros(), sliding: Vector1::zeros(),
@@ -511,18 +514,21 @@ where
         };
         let t0 = opts.start;
         let exo0 = exogenous(&self.matched, &self.unmatched, t0, true);
-        let state0 = self.controller.start(t0, &self.initial_state, &exo0);
+        let (context, state0) = self.controller.start(t0, &self.initial_state, &exo0);
         let stats = &mut buffers.stats;
         match self.options.mode {
-            ControllerMode::Continuous => self.run_continuous(state0, &mut recorder, stats),
+            ControllerMode::Continuous => {
+                self.run_continuous(&context, state0, &mut recorder, stats)
+            }
             ControllerMode::Sampled { period } => {
-                self.run_sampled(state0, period, &mut recorder, stats)
+                self.run_sampled(&context, state0, period, &mut recorder, stats)
             }
         }
     }
 
     fn run_continuous(
         &self,
+        context: &C::Context,
         state0: C::State,
         rec: &mut Recorder<'_, T, N, M, P>,
         stats: &mut StepStats,
@@ -542,6 +548,7 @@ where
         let mut closed_loop = ClosedLoop {
             plant,
             controller,
+            context,
             actuator,
             matched,
             unmatched,
@@ -595,6 +602,7 @@ where
 
     fn run_sampled(
         &self,
+        context: &C::Context,
         mut state: C::State,
         period: T,
         rec: &mut Recorder<'_, T, N, M, P>,
@@ -623,7 +631,7 @@ where
         // state's rate.
         let sample_at = |t: T, x: &SVector<T, N>, state: &C::State| {
             let exo = exogenous(matched, unmatched, t, with_rate);
-            let (out, rate) = controller.evaluate(t, x, state, &exo);
+            let (out, rate) = controller.evaluate(context, t, x, state, &exo);
             let (input, command) = actuator.apply(&out.input);
             let o = Observation {
                 t,
@@ -659,7 +667,7 @@ where
             let observe = |tau: T, x: &SVector<T, N>| {
                 let w = exogenous(matched, unmatched, tau, with_rate);
                 let between = held_state.add_scaled(tau - sample_time, &rate);
-                let (out, _) = controller.evaluate(tau, x, &between, &w);
+                let (out, _) = controller.evaluate(context, tau, x, &between, &w);
                 let o = Observation {
                     t: tau,
                     state: *x,
@@ -739,6 +747,8 @@ where
 {
     plant: &'a Pl,
     controller: &'a C,
+    /// The run's context from [`Controller::start`].
+    context: &'a C::Context,
     actuator: &'a Actuator<T>,
     matched: &'a Wm,
     unmatched: &'a Wu,
@@ -773,9 +783,9 @@ where
     #[inline(always)]
     fn evaluate(&self, t: T, y: &LoopState<T, C::State, N>) -> Evaluation<T, C::State, N, M, P> {
         let (exo, terms) = self.at_time(t);
-        let (out, rate) = self
-            .controller
-            .evaluate_with(t, &terms, &y.plant, &y.controller, &exo);
+        let (out, rate) =
+            self.controller
+                .evaluate_with(self.context, t, &terms, &y.plant, &y.controller, &exo);
         Evaluation {
             t,
             y: *y,
@@ -817,9 +827,9 @@ where
     #[inline(always)]
     fn eval(&mut self, t: T, y: &LoopState<T, C::State, N>) -> LoopState<T, C::State, N> {
         let (exo, terms) = self.at_time(t);
-        let (out, rate) = self
-            .controller
-            .evaluate_with(t, &terms, &y.plant, &y.controller, &exo);
+        let (out, rate) =
+            self.controller
+                .evaluate_with(self.context, t, &terms, &y.plant, &y.controller, &exo);
         self.derivative(t, y, &exo, &out, rate)
     }
 }

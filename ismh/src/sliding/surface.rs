@@ -7,7 +7,8 @@
 //!
 //! The integral is carried as a controller state of dimension M, ζ = D∫(f + B u0) dτ,
 //! advanced by the simulator with rate [`IntegralSlidingSurface::integral_rate`], so that
-//! s = D(x − x(t0)) − ζ.
+//! s = D(x − x(t0)) − ζ. The surface is settings only (D): x(t0) belongs to the run and is
+//! passed in, as a controller keeps it in its run context (docs/method.md §2).
 
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -16,13 +17,17 @@ use crate::error::{Error, Result};
 use crate::model::system::{AffineSystem, LinearSystem};
 use crate::scalar::Scalar;
 
-/// A sliding surface s(x, ζ) with an internal integral state ζ ∈ Rᴹ.
+/// A sliding surface s(x, ζ) with an internal integral state ζ ∈ Rᴹ, anchored at the
+/// run's initial error x(t0) so that s(t0) = 0 with ζ(t0) = 0 (docs/method.md §2 \[9\]).
 pub trait SlidingSurface<T: Scalar, const N: usize, const M: usize> {
-    /// Fixes the initial error x(t0) so that s(t0) = 0 with ζ(t0) = 0.
-    fn start(&mut self, x0: &SVector<T, N>);
-
-    /// The sliding variable s for the error x and the integral state ζ.
-    fn value(&self, x: &SVector<T, N>, integral: &SVector<T, M>) -> SVector<T, M>;
+    /// The sliding variable s for the error x and the integral state ζ, in the run that
+    /// started at the error `x0` = x(t0).
+    fn value(
+        &self,
+        x0: &SVector<T, N>,
+        x: &SVector<T, N>,
+        integral: &SVector<T, M>,
+    ) -> SVector<T, M>;
 
     /// ζ̇ = D (f(x,t) + B(x,t) u0), the rate of the integral state.
     fn integral_rate<S, const P: usize>(
@@ -52,23 +57,12 @@ pub trait SlidingSurface<T: Scalar, const N: usize, const M: usize> {
 pub struct IntegralSlidingSurface<T: Scalar, const N: usize, const M: usize> {
     /// The surface matrix D (DB must be nonsingular).
     pub d: SMatrix<T, M, N>,
-    /// The initial error x(t0), fixed by [`SlidingSurface::start`].
-    #[serde(skip, default = "SVector::zeros")]
-    x0: SVector<T, N>,
 }
 
 impl<T: Scalar, const N: usize, const M: usize> IntegralSlidingSurface<T, N, M> {
-    /// A surface with matrix D; x(t0) = 0 until [`SlidingSurface::start`] is called.
+    /// A surface with matrix D.
     pub fn new(d: SMatrix<T, M, N>) -> Self {
-        IntegralSlidingSurface {
-            d,
-            x0: SVector::zeros(),
-        }
-    }
-
-    /// The initial error x(t0) the surface is anchored at.
-    pub fn initial_error(&self) -> &SVector<T, N> {
-        &self.x0
+        IntegralSlidingSurface { d }
     }
 
     /// (DA, DB) on a linear time-invariant system: then ζ̇ = D(Ax + B u0) =
@@ -219,13 +213,14 @@ pub fn infinity_norm<T: Scalar, const R: usize, const C: usize>(a: &SMatrix<T, R
 impl<T: Scalar, const N: usize, const M: usize> SlidingSurface<T, N, M>
     for IntegralSlidingSurface<T, N, M>
 {
-    fn start(&mut self, x0: &SVector<T, N>) {
-        self.x0 = *x0;
-    }
-
     #[inline]
-    fn value(&self, x: &SVector<T, N>, integral: &SVector<T, M>) -> SVector<T, M> {
-        self.d * (x - self.x0) - integral
+    fn value(
+        &self,
+        x0: &SVector<T, N>,
+        x: &SVector<T, N>,
+        integral: &SVector<T, M>,
+    ) -> SVector<T, M> {
+        self.d * (x - x0) - integral
     }
 
     #[inline]
@@ -278,10 +273,9 @@ mod tests {
 
     #[test]
     fn surface_vanishes_at_start_and_projection_removes_input_direction() {
-        let mut s = IntegralSlidingSurface::new(RowVector2::new(1.0, 1.0));
+        let s = IntegralSlidingSurface::new(RowVector2::new(1.0, 1.0));
         let x0 = Vector2::new(0.3, -0.2);
-        s.start(&x0);
-        assert_eq!(s.value(&x0, &Vector1::zeros()), Vector1::new(0.0));
+        assert_eq!(s.value(&x0, &x0, &Vector1::zeros()), Vector1::new(0.0));
         // DB = 2, (DB)⁻¹ D B⊥ = 1/2, g1 = B⊥ − B·(1/2) = (1, −1).
         let g1 = s.reduced_disturbance_matrix(&Toy, &x0, 0.0).unwrap();
         assert_eq!(g1, Vector2::new(1.0, -1.0));
