@@ -19,8 +19,8 @@
 
 use ismh::model::linearize::Linearization;
 use ismh::{
-    Condition, Error, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Result,
-    SwitchingFunction, SwitchingLaw,
+    Build, Checked, Condition, Error, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage,
+    Result, SwitchingFunction, SwitchingLaw, Validate,
 };
 use ismh_plants::flexible_arm::{serde_array, ArmLink};
 use ismh_plants::FlexibleArm;
@@ -137,33 +137,6 @@ impl<const N: usize, const S: usize> IsmhArmParams<N, S> {
         })
     }
 
-    /// Checks every parameter.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] naming the parameter.
-    pub fn validate(&self) -> Result<()> {
-        use ismh::error::{require_finite, require_non_negative, require_positive};
-        self.arm().validate("controller.model")?;
-        for (i, q) in self.setpoint.iter().enumerate() {
-            require_finite(&format!("controller.setpoint[{i}]"), *q)?;
-        }
-        require_non_negative("controller.rotor_p", self.rotor_p)?;
-        require_non_negative("controller.rotor_d", self.rotor_d)?;
-        let w = &self.weights;
-        for (name, v) in [
-            ("controller.weights.link_angle", w.link_angle),
-            ("controller.weights.link_velocity", w.link_velocity),
-            ("controller.weights.rotor_angle", w.rotor_angle),
-            ("controller.weights.rotor_velocity", w.rotor_velocity),
-        ] {
-            require_non_negative(name, v)?;
-        }
-        require_positive("controller.penalty", self.penalty)?;
-        require_non_negative("controller.margin", self.margin)?;
-        require_positive("controller.gamma", self.gamma)?;
-        require_positive("controller.switching_gain", self.switching_gain)
-    }
-
     /// D = [0 0 0 I].
     pub fn surface_matrix() -> SMatrix<f64, N, S> {
         let mut d = SMatrix::<f64, N, S>::zeros();
@@ -173,65 +146,13 @@ impl<const N: usize, const S: usize> IsmhArmParams<N, S> {
         d
     }
 
-    /// Designs the controller and its certificate.
+    /// Checks the parameters ([`Validate::check`]) and designs the controller and its
+    /// certificate ([`Checked::build`]).
     ///
     /// # Errors
     /// Invalid parameters, or γ below γ* (`hinf.gamma`).
     pub fn design(&self) -> Result<ArmDesign<N, S>> {
-        self.validate()?;
-        let arm = self.arm();
-        let q_star = SVector::<f64, N>::from_row_slice(&self.setpoint);
-        let (x_star, tau_star) = arm.equilibrium(&q_star);
-        // u = τ* − K_P (θ − θ*) − K_D θ̇ = τ* − K e with K = [0 0 K_P I K_D I].
-        let mut gain = SMatrix::<f64, N, S>::zeros();
-        for i in 0..N {
-            gain[(i, 2 * N + i)] = self.rotor_p;
-            gain[(i, 3 * N + i)] = self.rotor_d;
-        }
-        let system = PreFeedbackSystem {
-            plant: arm,
-            setpoint: x_star,
-            input_offset: tau_star,
-            gain,
-        };
-        let surface = IntegralSlidingSurface::new(Self::surface_matrix());
-        let lin: Linearization<f64, S, N, N> =
-            Linearization::numerical(&arm, &x_star, &tau_star, 0.0)?;
-        let w = &self.weights;
-        let diag = SVector::<f64, S>::from_fn(|i, _| match i / N {
-            0 => w.link_angle,
-            1 => w.link_velocity,
-            2 => w.rotor_angle,
-            _ => w.rotor_velocity,
-        });
-        let weights = HinfWeights {
-            output_weight: SMatrix::from_diagonal(&diag),
-            penalty: SMatrix::<f64, S, S>::identity() * self.penalty,
-            margin: self.margin,
-            gamma: self.gamma,
-        };
-        let design = design_storage(&system, &lin, &surface, &weights)?;
-        let hinf = design.solution.controller()?;
-        let controller = IsmHinfRegulator::new(
-            "ismh_arm",
-            system,
-            surface.clone(),
-            SwitchingLaw::new(self.switching_gain, self.switching)?,
-            hinf,
-        );
-        let certificate = RegulatorCertificate {
-            system,
-            surface,
-            hinf,
-            performance: design.performance,
-        };
-        Ok(ArmDesign {
-            controller,
-            design,
-            certificate,
-            setpoint_state: x_star,
-            holding_torque: tau_star,
-        })
+        self.clone().check()?.build(())
     }
 
     /// The controller.
@@ -262,5 +183,93 @@ impl<const N: usize, const S: usize> IsmhArmParams<N, S> {
             required: bounds.exact,
             actual: self.switching_gain,
         }])
+    }
+}
+
+impl<const N: usize, const S: usize> Validate for IsmhArmParams<N, S> {
+    /// Checks every parameter: [`Error::InvalidParameter`] naming the parameter.
+    fn validate(&self) -> Result<()> {
+        use ismh::error::{require_finite, require_non_negative, require_positive};
+        self.arm().validate("controller.model")?;
+        for (i, q) in self.setpoint.iter().enumerate() {
+            require_finite(&format!("controller.setpoint[{i}]"), *q)?;
+        }
+        require_non_negative("controller.rotor_p", self.rotor_p)?;
+        require_non_negative("controller.rotor_d", self.rotor_d)?;
+        let w = &self.weights;
+        for (name, v) in [
+            ("controller.weights.link_angle", w.link_angle),
+            ("controller.weights.link_velocity", w.link_velocity),
+            ("controller.weights.rotor_angle", w.rotor_angle),
+            ("controller.weights.rotor_velocity", w.rotor_velocity),
+        ] {
+            require_non_negative(name, v)?;
+        }
+        require_positive("controller.penalty", self.penalty)?;
+        require_non_negative("controller.margin", self.margin)?;
+        require_positive("controller.gamma", self.gamma)?;
+        require_positive("controller.switching_gain", self.switching_gain)
+    }
+}
+
+impl<const N: usize, const S: usize> Build<()> for IsmhArmParams<N, S> {
+    type Output = ArmDesign<N, S>;
+
+    /// The controller and its certificate (module docs).
+    fn build_checked(params: &Checked<Self>, _: ()) -> Result<ArmDesign<N, S>> {
+        let p = params.get();
+        let arm = p.arm();
+        let q_star = SVector::<f64, N>::from_row_slice(&p.setpoint);
+        let (x_star, tau_star) = arm.equilibrium(&q_star);
+        // u = τ* − K_P (θ − θ*) − K_D θ̇ = τ* − K e with K = [0 0 K_P I K_D I].
+        let mut gain = SMatrix::<f64, N, S>::zeros();
+        for i in 0..N {
+            gain[(i, 2 * N + i)] = p.rotor_p;
+            gain[(i, 3 * N + i)] = p.rotor_d;
+        }
+        let system = PreFeedbackSystem {
+            plant: arm,
+            setpoint: x_star,
+            input_offset: tau_star,
+            gain,
+        };
+        let surface = IntegralSlidingSurface::new(Self::surface_matrix());
+        let lin: Linearization<f64, S, N, N> =
+            Linearization::numerical(&arm, &x_star, &tau_star, 0.0)?;
+        let w = &p.weights;
+        let diag = SVector::<f64, S>::from_fn(|i, _| match i / N {
+            0 => w.link_angle,
+            1 => w.link_velocity,
+            2 => w.rotor_angle,
+            _ => w.rotor_velocity,
+        });
+        let weights = HinfWeights {
+            output_weight: SMatrix::from_diagonal(&diag),
+            penalty: SMatrix::<f64, S, S>::identity() * p.penalty,
+            margin: p.margin,
+            gamma: p.gamma,
+        };
+        let design = design_storage(&system, &lin, &surface, &weights)?;
+        let hinf = design.solution.controller()?;
+        let controller = IsmHinfRegulator::new(
+            "ismh_arm",
+            system,
+            surface.clone(),
+            SwitchingLaw::new(p.switching_gain, p.switching)?,
+            hinf,
+        );
+        let certificate = RegulatorCertificate {
+            system,
+            surface,
+            hinf,
+            performance: design.performance,
+        };
+        Ok(ArmDesign {
+            controller,
+            design,
+            certificate,
+            setpoint_state: x_star,
+            holding_torque: tau_star,
+        })
     }
 }

@@ -11,8 +11,8 @@
 //! the default is (0 0 0 1), configurable.
 
 use ismh::{
-    lit, Condition, IntegralSlidingSurface, Reference, Result, Scalar, SwitchingFunction,
-    SwitchingLaw, ZeroFeedback,
+    lit, Build, Checked, Condition, IntegralSlidingSurface, Reference, Result, Scalar,
+    SwitchingFunction, SwitchingLaw, Validate, ZeroFeedback,
 };
 use ismh_plants::FjrParameters;
 use nalgebra::RowVector4;
@@ -106,48 +106,13 @@ impl<T: Scalar> CaoXuFjrParams<T> {
         }
     }
 
-    /// Checks every parameter.
-    ///
-    /// # Errors
-    /// [`ismh::Error::InvalidParameter`] naming the parameter.
-    pub fn validate(&self) -> Result<()> {
-        validate_model(&self.model)?;
-        self.error_system().gains.validate([
-            "controller.k_p2",
-            "controller.k_d2",
-            "controller.k_p1",
-            "controller.k_d1",
-        ])?;
-        let f = ismh::to_f64::<T>;
-        ismh::error::require_positive("controller.switching_gain", f(self.switching_gain))?;
-        validate_sliding(
-            &self.error_system(),
-            &self.surface,
-            self.switching_gain,
-            self.switching,
-        )
-    }
-
-    /// Builds the controller for a reference.
+    /// Checks the parameters ([`Validate::check`]) and builds the controller for a
+    /// reference ([`Checked::build`]).
     ///
     /// # Errors
     /// Invalid parameters, or a surface D with DB singular.
     pub fn build<R: Reference<T>>(&self, reference: R) -> Result<CaoXuFjr<T, R>> {
-        self.validate()?;
-        let error_system = self.error_system();
-        let surface = IntegralSlidingSurface::new(RowVector4::from_row_slice(&self.surface));
-        Ok(FjrSlidingController::new(
-            "cao_xu",
-            Backstepping {
-                error_system,
-                derivatives: self.derivatives,
-            },
-            surface,
-            SwitchingLaw::new(self.switching_gain, self.switching)?,
-            ZeroFeedback,
-            None,
-            reference,
-        ))
+        self.clone().check()?.build(reference)
     }
 
     /// The gain condition \[63\] (with ΔB_m = 0): ρ > W_m + ‖(DB)⁻¹ D B⊥‖ W_u, plus the
@@ -165,5 +130,50 @@ impl<T: Scalar> CaoXuFjrParams<T> {
             w_m,
             w_u,
         )
+    }
+}
+
+impl<T: Scalar> Validate for CaoXuFjrParams<T> {
+    /// Checks every parameter and that DB is nonsingular:
+    /// [`ismh::Error::InvalidParameter`] naming the parameter.
+    fn validate(&self) -> Result<()> {
+        validate_model(&self.model)?;
+        self.error_system().gains.validate([
+            "controller.k_p2",
+            "controller.k_d2",
+            "controller.k_p1",
+            "controller.k_d1",
+        ])?;
+        let f = ismh::to_f64::<T>;
+        ismh::error::require_positive("controller.switching_gain", f(self.switching_gain))?;
+        validate_sliding(
+            &self.error_system(),
+            &self.surface,
+            self.switching_gain,
+            self.switching,
+        )
+    }
+}
+
+impl<T: Scalar, R: Reference<T>> Build<R> for CaoXuFjrParams<T> {
+    type Output = CaoXuFjr<T, R>;
+
+    /// The controller for a reference (docs/method.md §5).
+    fn build_checked(params: &Checked<Self>, reference: R) -> Result<CaoXuFjr<T, R>> {
+        let p = params.get();
+        let error_system = p.error_system();
+        let surface = IntegralSlidingSurface::new(RowVector4::from_row_slice(&p.surface));
+        Ok(FjrSlidingController::new(
+            "cao_xu",
+            Backstepping {
+                error_system,
+                derivatives: p.derivatives,
+            },
+            surface,
+            SwitchingLaw::new(p.switching_gain, p.switching)?,
+            ZeroFeedback,
+            None,
+            reference,
+        ))
     }
 }

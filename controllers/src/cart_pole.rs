@@ -19,8 +19,8 @@
 
 use ismh::model::linearize::Linearization;
 use ismh::{
-    Condition, Error, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Result,
-    SwitchingFunction, SwitchingLaw,
+    Build, Checked, Condition, Error, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage,
+    Result, SwitchingFunction, SwitchingLaw, Validate,
 };
 use ismh_plants::{CartPole, CartPoleParameters, CartPoleSystem};
 use nalgebra::{Matrix4, RowVector4, SVector, Vector1, Vector4};
@@ -115,29 +115,6 @@ impl IsmhCartPoleParams {
         CartPole { params: self.model }.system()
     }
 
-    /// Checks every parameter.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] naming the parameter (e.g. `controller.gamma`).
-    pub fn validate(&self) -> Result<()> {
-        use ismh::error::{require_non_negative, require_positive};
-        self.model.validate("controller.model")?;
-        for (i, w) in self.state_weights.iter().enumerate() {
-            require_non_negative(&format!("controller.state_weights[{i}]"), *w)?;
-        }
-        require_positive("controller.penalty", self.penalty)?;
-        require_non_negative("controller.margin", self.margin)?;
-        require_positive("controller.gamma", self.gamma)?;
-        require_positive("controller.switching_gain", self.switching_gain)?;
-        require_non_negative("controller.gain_check_tilt", self.gain_check_tilt)?;
-        if let Some(d) = &self.surface {
-            for (i, v) in d.iter().enumerate() {
-                ismh::error::require_finite(&format!("controller.surface[{i}]"), *v)?;
-            }
-        }
-        Ok(())
-    }
-
     /// D: the configured surface, or B(0)⁺.
     pub fn surface_matrix(&self) -> RowVector4<f64> {
         match self.surface {
@@ -153,47 +130,13 @@ impl IsmhCartPoleParams {
         }
     }
 
-    /// Designs the controller and its certificate.
+    /// Checks the parameters ([`Validate::check`]) and designs the controller and its
+    /// certificate ([`Checked::build`]).
     ///
     /// # Errors
     /// Invalid parameters, DB singular, or γ below γ* (`hinf.gamma`).
     pub fn design(&self) -> Result<CartPoleDesign> {
-        self.validate()?;
-        let system = PreFeedbackSystem {
-            plant: self.system(),
-            setpoint: Vector4::zeros(),
-            input_offset: Vector1::zeros(),
-            gain: nalgebra::RowVector4::zeros(),
-        };
-        let surface = IntegralSlidingSurface::new(self.surface_matrix());
-        let lin: Linearization<f64, 4, 1, 1> =
-            Linearization::analytic(&system.plant, &Vector4::zeros(), &Vector1::zeros(), 0.0)?;
-        let weights = HinfWeights {
-            output_weight: Matrix4::from_diagonal(&Vector4::from_row_slice(&self.state_weights)),
-            penalty: Matrix4::identity() * self.penalty,
-            margin: self.margin,
-            gamma: self.gamma,
-        };
-        let design = design_storage(&system, &lin, &surface, &weights)?;
-        let hinf = design.solution.controller()?;
-        let controller = IsmHinfRegulator::new(
-            "ismh_cart_pole",
-            system,
-            surface.clone(),
-            SwitchingLaw::new(self.switching_gain, self.switching)?,
-            hinf,
-        );
-        let certificate = RegulatorCertificate {
-            system,
-            surface,
-            hinf,
-            performance: design.performance,
-        };
-        Ok(CartPoleDesign {
-            controller,
-            design,
-            certificate,
-        })
+        self.clone().check()?.build(())
     }
 
     /// The controller.
@@ -257,5 +200,71 @@ impl IsmhCartPoleParams {
                 actual: self.switching_gain,
             },
         ])
+    }
+}
+
+impl Validate for IsmhCartPoleParams {
+    /// Checks every parameter: [`Error::InvalidParameter`] naming the parameter (e.g. `controller.gamma`).
+    fn validate(&self) -> Result<()> {
+        use ismh::error::{require_non_negative, require_positive};
+        self.model.validate("controller.model")?;
+        for (i, w) in self.state_weights.iter().enumerate() {
+            require_non_negative(&format!("controller.state_weights[{i}]"), *w)?;
+        }
+        require_positive("controller.penalty", self.penalty)?;
+        require_non_negative("controller.margin", self.margin)?;
+        require_positive("controller.gamma", self.gamma)?;
+        require_positive("controller.switching_gain", self.switching_gain)?;
+        require_non_negative("controller.gain_check_tilt", self.gain_check_tilt)?;
+        if let Some(d) = &self.surface {
+            for (i, v) in d.iter().enumerate() {
+                ismh::error::require_finite(&format!("controller.surface[{i}]"), *v)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Build<()> for IsmhCartPoleParams {
+    type Output = CartPoleDesign;
+
+    /// The controller and its certificate (module docs).
+    fn build_checked(params: &Checked<Self>, _: ()) -> Result<CartPoleDesign> {
+        let p = params.get();
+        let system = PreFeedbackSystem {
+            plant: p.system(),
+            setpoint: Vector4::zeros(),
+            input_offset: Vector1::zeros(),
+            gain: nalgebra::RowVector4::zeros(),
+        };
+        let surface = IntegralSlidingSurface::new(p.surface_matrix());
+        let lin: Linearization<f64, 4, 1, 1> =
+            Linearization::analytic(&system.plant, &Vector4::zeros(), &Vector1::zeros(), 0.0)?;
+        let weights = HinfWeights {
+            output_weight: Matrix4::from_diagonal(&Vector4::from_row_slice(&p.state_weights)),
+            penalty: Matrix4::identity() * p.penalty,
+            margin: p.margin,
+            gamma: p.gamma,
+        };
+        let design = design_storage(&system, &lin, &surface, &weights)?;
+        let hinf = design.solution.controller()?;
+        let controller = IsmHinfRegulator::new(
+            "ismh_cart_pole",
+            system,
+            surface.clone(),
+            SwitchingLaw::new(p.switching_gain, p.switching)?,
+            hinf,
+        );
+        let certificate = RegulatorCertificate {
+            system,
+            surface,
+            hinf,
+            performance: design.performance,
+        };
+        Ok(CartPoleDesign {
+            controller,
+            design,
+            certificate,
+        })
     }
 }

@@ -57,7 +57,7 @@ use core::fmt;
 
 use ismh::hinf::norm::{HinfNorm, StateSpace};
 use ismh::hinf::verify::{quadratic_hji_matrix, symmetric_eigenvalues};
-use ismh::{AffineSystem, Error, Result};
+use ismh::{AffineSystem, Error, Result, Validate};
 use nalgebra::{DMatrix, Matrix4, SVector};
 use serde::{Deserialize, Serialize};
 

@@ -11,8 +11,8 @@
 //! (erratum E2); [`IsmhFjrParams::conditions`] reports it.
 
 use ismh::{
-    lit, Condition, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Reference, Result,
-    Scalar, SwitchingFunction, SwitchingLaw,
+    lit, Build, Checked, Condition, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage,
+    Reference, Result, Scalar, SwitchingFunction, SwitchingLaw, Validate,
 };
 use ismh_plants::FjrParameters;
 use nalgebra::{Matrix4, RowVector4};
@@ -182,11 +182,39 @@ impl<T: Scalar> IsmhFjrParams<T> {
         )
     }
 
-    /// Checks every parameter (finite, positive where the theory needs it).
+    /// Checks the parameters ([`Validate::check`]) and builds the controller for a
+    /// reference ([`Checked::build`]).
     ///
     /// # Errors
-    /// [`ismh::Error::InvalidParameter`] naming the parameter (e.g. `controller.k_pc`).
-    pub fn validate(&self) -> Result<()> {
+    /// Invalid parameters, or a surface D with DB singular.
+    pub fn build<R: Reference<T>>(&self, reference: R) -> Result<IsmhFjr<T, R>> {
+        self.clone().check()?.build(reference)
+    }
+
+    /// The ISM gain conditions for disturbance bounds W_m, W_u: the exact bound of spec
+    /// §2, the paper's \[11\], and — with nominal derivatives — the bound that also covers
+    /// the matched remainder of the derivative model (certificate spec, last section).
+    ///
+    /// # Errors
+    /// A surface D with DB singular.
+    pub fn conditions(&self, w_m: T, w_u: T) -> Result<Vec<Condition>> {
+        ism_conditions(
+            &self.error_system(),
+            &self.surface,
+            self.derivatives,
+            self.switching_gain,
+            PaperForm::Ism11,
+            w_m,
+            w_u,
+        )
+    }
+}
+
+impl<T: Scalar> Validate for IsmhFjrParams<T> {
+    /// Checks every parameter (finite, positive where the theory needs it) and that DB is
+    /// nonsingular: [`ismh::Error::InvalidParameter`] naming the parameter (e.g.
+    /// `controller.k_pc`).
+    fn validate(&self) -> Result<()> {
         validate_model(&self.model)?;
         self.gains().validate([
             "controller.k_pc",
@@ -215,44 +243,27 @@ impl<T: Scalar> IsmhFjrParams<T> {
             self.switching,
         )
     }
+}
 
-    /// Builds the controller for a reference.
-    ///
-    /// # Errors
-    /// Invalid parameters, or a surface D with DB singular.
-    pub fn build<R: Reference<T>>(&self, reference: R) -> Result<IsmhFjr<T, R>> {
-        self.validate()?;
-        let error_system = self.error_system();
-        let surface = IntegralSlidingSurface::new(RowVector4::from_row_slice(&self.surface));
+impl<T: Scalar, R: Reference<T>> Build<R> for IsmhFjrParams<T> {
+    type Output = IsmhFjr<T, R>;
+
+    /// The controller for a reference (docs/method.md §4).
+    fn build_checked(params: &Checked<Self>, reference: R) -> Result<IsmhFjr<T, R>> {
+        let p = params.get();
+        let error_system = p.error_system();
+        let surface = IntegralSlidingSurface::new(RowVector4::from_row_slice(&p.surface));
         Ok(FjrSlidingController::new(
             "ismh",
             Backstepping {
                 error_system,
-                derivatives: self.derivatives,
+                derivatives: p.derivatives,
             },
             surface,
-            SwitchingLaw::new(self.switching_gain, self.switching)?,
-            NonlinearHInf::new(QuadraticStorage::new(self.storage_matrix())?, self.gamma)?,
-            self.hinf_from,
+            SwitchingLaw::new(p.switching_gain, p.switching)?,
+            NonlinearHInf::new(QuadraticStorage::new(p.storage_matrix())?, p.gamma)?,
+            p.hinf_from,
             reference,
         ))
-    }
-
-    /// The ISM gain conditions for disturbance bounds W_m, W_u: the exact bound of spec
-    /// §2, the paper's \[11\], and — with nominal derivatives — the bound that also covers
-    /// the matched remainder of the derivative model (certificate spec, last section).
-    ///
-    /// # Errors
-    /// A surface D with DB singular.
-    pub fn conditions(&self, w_m: T, w_u: T) -> Result<Vec<Condition>> {
-        ism_conditions(
-            &self.error_system(),
-            &self.surface,
-            self.derivatives,
-            self.switching_gain,
-            PaperForm::Ism11,
-            w_m,
-            w_u,
-        )
     }
 }

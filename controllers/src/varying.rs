@@ -38,9 +38,10 @@
 use ismh::hinf::periodic::{HarmonicQuadraticStorage, PeriodicHinfProblem, PeriodicHinfSolution};
 use ismh::hinf::riccati::HinfRiccatiProblem;
 use ismh::{
-    AffineSystem, Condition, ControlOutput, Controller, Exogenous, HInfController as _,
-    IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Reference, Result, Scalar,
-    SlidingSurface, StorageFunction, SwitchingFunction, SwitchingLaw, WeightedStateOutput,
+    AffineSystem, Build, Checked, Condition, ControlOutput, Controller, Exogenous,
+    HInfController as _, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Reference,
+    Result, Scalar, SlidingSurface, StorageFunction, SwitchingFunction, SwitchingLaw, Validate,
+    WeightedStateOutput,
 };
 use ismh_plants::VaryingStiffnessParameters;
 use nalgebra::{Matrix4, RowVector4, SMatrix, SVector, Vector1, Vector4};
@@ -424,74 +425,14 @@ impl IsmhFjrVaryingParams {
         }
     }
 
-    /// Checks every parameter.
-    ///
-    /// # Errors
-    /// [`ismh::Error::InvalidParameter`] naming the parameter.
-    pub fn validate(&self) -> Result<()> {
-        use ismh::error::{require_non_negative, require_positive};
-        self.model.validate("controller.model")?;
-        ismh::error::require_positive(
-            "controller.model.stiffness_frequency",
-            self.model.stiffness_frequency,
-        )?;
-        self.gains().validate([
-            "controller.k_pc",
-            "controller.k_dc",
-            "controller.k_pf",
-            "controller.k_df",
-        ])?;
-        require_non_negative("controller.output_weight", self.output_weight)?;
-        require_positive("controller.penalty", self.penalty)?;
-        require_non_negative("controller.margin", self.margin)?;
-        require_positive("controller.gamma", self.gamma)?;
-        require_positive("controller.switching_gain", self.switching_gain)
-    }
-
-    /// The periodic H∞ design (module docs).
+    /// Checks the parameters ([`Validate::check`]) and makes the periodic H∞ design
+    /// ([`Checked::build`]).
     ///
     /// # Errors
     /// Invalid parameters, γ below γ* of the mean system, or a variation too large for
     /// the first-order design.
     pub fn design(&self) -> Result<VaryingDesign> {
-        self.validate()?;
-        let error_system = self.error_system();
-        let a0 = {
-            let mut mean = error_system;
-            mean.model.stiffness_amplitude = 0.0;
-            mean.system_matrix(0.0)
-        };
-        let mut a_sin = Matrix4::zeros();
-        a_sin[(1, 2)] = self.model.k * self.model.stiffness_amplitude / self.model.m;
-        let b = error_system.input_matrix(&Vector4::zeros(), 0.0);
-        let g1 = error_system.unmatched_matrix(&Vector4::zeros(), 0.0);
-        let rho2 = self.output_weight * self.output_weight;
-        let nominal = HinfRiccatiProblem::new(
-            a0,
-            b,
-            g1,
-            Matrix4::identity() * rho2,
-            Matrix4::identity() * (self.penalty + self.margin),
-        )?;
-        let problem = PeriodicHinfProblem {
-            nominal,
-            a_sin,
-            a_cos: Matrix4::zeros(),
-            omega: self.model.stiffness_frequency,
-        };
-        let solution = problem.solve_first_order(self.gamma)?;
-        let storage = solution.storage()?;
-        Ok(VaryingDesign {
-            error_system,
-            problem,
-            solution,
-            storage,
-            g1,
-            performance: WeightedStateOutput {
-                output_weight: self.output_weight,
-                epsilon: self.penalty,
-            },
-        })
+        self.clone().check()?.build(())
     }
 
     fn parts(
@@ -569,5 +510,74 @@ impl IsmhFjrVaryingParams {
             required: bounds.exact,
             actual: self.switching_gain,
         }])
+    }
+}
+
+impl Validate for IsmhFjrVaryingParams {
+    /// Checks every parameter: [`ismh::Error::InvalidParameter`] naming the parameter.
+    fn validate(&self) -> Result<()> {
+        use ismh::error::{require_non_negative, require_positive};
+        self.model.validate("controller.model")?;
+        ismh::error::require_positive(
+            "controller.model.stiffness_frequency",
+            self.model.stiffness_frequency,
+        )?;
+        self.gains().validate([
+            "controller.k_pc",
+            "controller.k_dc",
+            "controller.k_pf",
+            "controller.k_df",
+        ])?;
+        require_non_negative("controller.output_weight", self.output_weight)?;
+        require_positive("controller.penalty", self.penalty)?;
+        require_non_negative("controller.margin", self.margin)?;
+        require_positive("controller.gamma", self.gamma)?;
+        require_positive("controller.switching_gain", self.switching_gain)
+    }
+}
+
+impl Build<()> for IsmhFjrVaryingParams {
+    type Output = VaryingDesign;
+
+    /// The periodic H∞ design (module docs).
+    fn build_checked(params: &Checked<Self>, _: ()) -> Result<VaryingDesign> {
+        let p = params.get();
+        let error_system = p.error_system();
+        let a0 = {
+            let mut mean = error_system;
+            mean.model.stiffness_amplitude = 0.0;
+            mean.system_matrix(0.0)
+        };
+        let mut a_sin = Matrix4::zeros();
+        a_sin[(1, 2)] = p.model.k * p.model.stiffness_amplitude / p.model.m;
+        let b = error_system.input_matrix(&Vector4::zeros(), 0.0);
+        let g1 = error_system.unmatched_matrix(&Vector4::zeros(), 0.0);
+        let rho2 = p.output_weight * p.output_weight;
+        let nominal = HinfRiccatiProblem::new(
+            a0,
+            b,
+            g1,
+            Matrix4::identity() * rho2,
+            Matrix4::identity() * (p.penalty + p.margin),
+        )?;
+        let problem = PeriodicHinfProblem {
+            nominal,
+            a_sin,
+            a_cos: Matrix4::zeros(),
+            omega: p.model.stiffness_frequency,
+        };
+        let solution = problem.solve_first_order(p.gamma)?;
+        let storage = solution.storage()?;
+        Ok(VaryingDesign {
+            error_system,
+            problem,
+            solution,
+            storage,
+            g1,
+            performance: WeightedStateOutput {
+                output_weight: p.output_weight,
+                epsilon: p.penalty,
+            },
+        })
     }
 }

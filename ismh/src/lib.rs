@@ -56,6 +56,7 @@ pub mod condition;
 pub mod error;
 pub mod hinf;
 pub mod model;
+pub mod params;
 pub mod scalar;
 pub mod sim;
 pub mod sliding;
@@ -71,6 +72,7 @@ pub use hinf::storage::{
 pub use model::channels::{ChannelSplit, PhysicalPlant, SplitChannels};
 pub use model::linearize::{Linearizable, Linearization};
 pub use model::system::{channel_coupling, AffineSystem, LinearSystem};
+pub use params::{Build, Checked, Validate};
 pub use scalar::{lit, sgn, to_f64, Scalar};
 pub use sim::actuator::Actuator;
 pub use sim::controller::{ControlOutput, Controller, Exogenous};

@@ -55,7 +55,7 @@ impl ControllerPlugin for IsmhFjrParams<f64> {
         FJR_DIMS
     }
     fn validate(&self) -> Result<()> {
-        IsmhFjrParams::validate(self)
+        ismh::Validate::validate(self)
     }
     fn needs_reference(&self) -> bool {
         true
@@ -84,7 +84,7 @@ impl ControllerPlugin for CaoXuFjrParams<f64> {
         FJR_DIMS
     }
     fn validate(&self) -> Result<()> {
-        CaoXuFjrParams::validate(self)
+        ismh::Validate::validate(self)
     }
     fn needs_reference(&self) -> bool {
         true

@@ -122,7 +122,7 @@ impl ControllerPlugin for IsmhCartPoleParams {
         CART_POLE_DIMS
     }
     fn validate(&self) -> Result<()> {
-        IsmhCartPoleParams::validate(self)
+        ismh::Validate::validate(self)
     }
     fn units(&self) -> (Vec<String>, String) {
         units(&["m", "rad", "m/s", "rad/s"], "")
@@ -147,7 +147,7 @@ impl ControllerPlugin for IsmhArmParams<2, 8> {
         ARM2_DIMS
     }
     fn validate(&self) -> Result<()> {
-        IsmhArmParams::validate(self)
+        ismh::Validate::validate(self)
     }
     fn units(&self) -> (Vec<String>, String) {
         units(
@@ -178,7 +178,7 @@ impl ControllerPlugin for IsmhFjrVaryingParams {
         FJR_DIMS
     }
     fn validate(&self) -> Result<()> {
-        IsmhFjrVaryingParams::validate(self)
+        ismh::Validate::validate(self)
     }
     fn needs_reference(&self) -> bool {
         true
