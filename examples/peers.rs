@@ -557,8 +557,11 @@ type LoopState = Augmented<SVector<f64, 4>, SVector<f64, 1>>;
 /// The FJR iSMH controller of simulation 1 with the smooth law −Γ tanh(ξ/0.1).
 const TANH_WIDTH: f64 = 0.1;
 
+/// The FJR controller with the smooth law.
+type TanhController = IsmhFjr<f64, SineReference<f64>>;
+
 /// The controller and the context of its run from x(0) = 0.
-fn tanh_controller() -> Result<(IsmhFjr<f64, SineReference<f64>>, SVector<f64, 4>), Error> {
+fn tanh_controller() -> Result<(TanhController, SVector<f64, 4>), Error> {
     let params = IsmhFjrParams {
         switching: SwitchingFunction::Tanh { width: TANH_WIDTH },
         ..IsmhFjrParams::paper_sim1()

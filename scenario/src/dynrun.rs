@@ -4,7 +4,9 @@
 use std::any::Any;
 use std::io::Write;
 
-use ismh::{write_csv_row, BoxedSignal, Controller, Error, Metrics, Run, Simulator, VectorSignal};
+use ismh::{
+    write_csv_row, AsRows, BoxedSignal, Controller, Error, Metrics, Run, Simulator, VectorSignal,
+};
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
@@ -224,15 +226,15 @@ where
     };
     let naming = setup.naming.clone();
     let options = setup.options.clone();
-    let progress = setup.progress;
+    let observer = setup.observer;
     macro_rules! go {
         ($integrator:expr) => {{
             let mut sim =
                 Simulator::new(plant, controller, $integrator.clone(), matched, unmatched)
                     .initial_state(x0)
                     .options(options);
-            if let Some(p) = progress {
-                sim = sim.on_progress(p);
+            if let Some(o) = observer {
+                sim = sim.add_observer(AsRows(o));
             }
             let mut naming = naming;
             naming.errors = (0..N).map(|i| sim.controller.error_name(i)).collect();

@@ -24,7 +24,7 @@
 use std::any::Any;
 use std::fmt::Debug;
 
-use ismh::{AffineSystem, BoxedSignal, Condition, Reference, Result};
+use ismh::{AffineSystem, BoxedSignal, Condition, Observer, Reference, Result, SampleRow};
 use serde::Serialize;
 
 pub use inventory;
@@ -99,12 +99,14 @@ pub struct RunSetup<'a> {
     pub initial_state: &'a [f64],
     /// Naming of the figures of merit.
     pub naming: crate::dynrun::MetricNaming,
-    /// Called with the simulated time after each output sample.
-    pub progress: Option<Progress>,
+    /// Watches the run: its extent, each recorded output sample, its end.
+    pub observer: Option<RunObserver>,
 }
 
-/// A progress callback: called with the simulated time after each output sample.
-pub type Progress = Box<dyn FnMut(f64) + Send>;
+/// An observer of a run of any dimensions ([`ismh::Observer`] of dimension-free samples,
+/// e.g. a progress bar): told the run's [start, end], then given each recorded output
+/// sample with its simulated time, then told the run's end.
+pub type RunObserver = Box<dyn Observer<dyn SampleRow> + Send>;
 
 /// Disturbance bounds W_m, W_u (spec §1), for gain conditions.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

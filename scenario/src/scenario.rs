@@ -53,7 +53,7 @@ use serde::{Deserialize, Serialize};
 use crate::dynrun::{DynRun, MetricNaming};
 use crate::registry::{
     BuiltinIntegrator, ControllerPlugin, Dims, DisturbanceBounds, IntegratorPlugin, PlantPlugin,
-    ReferencePlugin, RunSetup, SignalPlugin,
+    ReferencePlugin, RunObserver, RunSetup, SignalPlugin,
 };
 use crate::{CliError, Result};
 
@@ -502,7 +502,8 @@ impl Scenario {
     ///
     /// # Errors
     /// Anything [`Scenario::check`] rejects.
-    pub fn run(&self, progress: Option<crate::registry::Progress>) -> ismh::Result<DynRun> {
+    /// An `observer` (e.g. a progress bar) watches the run: see [`RunObserver`].
+    pub fn run(&self, observer: Option<RunObserver>) -> ismh::Result<DynRun> {
         self.check()?;
         let plant = self.plant.build()?;
         let setup = RunSetup {
@@ -524,7 +525,7 @@ impl Scenario {
                     command_unit: self.actuator.unit.clone(),
                 }
             },
-            progress,
+            observer,
         };
         self.controller.simulate(plant, setup)
     }

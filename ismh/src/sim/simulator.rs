@@ -11,6 +11,8 @@
 //!   adaptive step size.
 //!
 //! All memory is allocated when [`Simulator::run`] starts; the loop allocates nothing.
+//! Observers ([`Simulator::add_observer`]) see every recorded sample, once each; the
+//! recorded trajectory is itself the built-in observer.
 
 use core::cell::Cell;
 use core::marker::PhantomData;
@@ -26,6 +28,7 @@ use crate::sim::actuator::Actuator;
 use crate::sim::controller::{ControlOutput, Controller, Exogenous};
 use crate::sim::integrator::{Integrator, RightHandSide, StepStats};
 use crate::sim::metrics::{Metrics, MetricsAccumulator};
+use crate::sim::observer::Observer;
 use crate::sim::signal::VectorSignal;
 use crate::sim::state::{Augmented, OdeState};
 
@@ -250,7 +253,8 @@ impl<T: Scalar, const N: usize, const M: usize, const P: usize> Run<T, N, M, P> 
 /// Memory of one run, allocated by [`Simulator::prepare`] before it starts.
 #[derive(Clone)]
 pub struct RunBuffers<T: Scalar, const N: usize, const M: usize, const P: usize> {
-    /// The recorded samples (capacity for the whole output grid).
+    /// The recorded samples (capacity for the whole output grid): the built-in
+    /// [`Observer`] of the run.
     pub trajectory: Vec<Sample<T, N, M, P>>,
     /// The figures of merit so far.
     pub metrics: MetricsAccumulator<T, N, M>,
@@ -331,9 +335,13 @@ where
     pub initial_state: SVector<T, N>,
     /// Run settings.
     pub options: SimulationOptions<T>,
-    progress: Option<Box<dyn FnMut(f64) + Send>>,
+    observers: Vec<SampleObserver<T, N, M, P>>,
     _dims: PhantomData<([T; M], [T; P])>,
 }
+
+/// An observer of a run's recorded samples, as [`Simulator::add_observer`] keeps it.
+pub type SampleObserver<T, const N: usize, const M: usize, const P: usize> =
+    Box<dyn Observer<Sample<T, N, M, P>> + Send>;
 
 impl<T, Pl, C, I, Wm, Wu, const N: usize, const M: usize, const P: usize>
     Simulator<T, Pl, C, I, Wm, Wu, N, M, P>
@@ -356,15 +364,20 @@ where
             unmatched,
             initial_state: SVector::zeros(),
             options: SimulationOptions::default(),
-            progress: None,
+            observers: Vec::new(),
             _dims: PhantomData,
         }
     }
 
-    /// Calls `report` with the simulated time after every recorded output sample (for a
-    /// progress bar); one dynamic call per output sample, none per step.
-    pub fn on_progress(mut self, report: impl FnMut(f64) + Send + 'static) -> Self {
-        self.progress = Some(Box::new(report));
+    /// Adds an observer of every run: told [start, end] when a run starts, then given
+    /// each recorded output sample with its simulated time (one dynamic call per output
+    /// sample, none per step), then told the run's end — also when it fails. Observers
+    /// are called in the order they were added, after the trajectory is recorded.
+    pub fn add_observer(
+        mut self,
+        observer: impl Observer<Sample<T, N, M, P>> + Send + 'static,
+    ) -> Self {
+        self.observers.push(Box::new(observer));
         self
     }
 
@@ -490,20 +503,27 @@ where
     /// # Errors
     /// The failure that stopped the run; the buffers hold everything up to it.
     pub fn execute(&mut self, buffers: &mut RunBuffers<T, N, M, P>) -> Result<()> {
-        let mut progress = self.progress.take();
-        let outcome = self.execute_inner(buffers, progress.as_deref_mut());
-        self.progress = progress;
+        let mut observers = core::mem::take(&mut self.observers);
+        let (start, end) = (to_f64(self.options.start), to_f64(self.options.end));
+        for o in observers.iter_mut() {
+            o.observe_init(start, end);
+        }
+        let outcome = self.execute_inner(buffers, &mut observers);
+        for o in observers.iter_mut() {
+            o.observe_final();
+        }
+        self.observers = observers;
         outcome
     }
 
     fn execute_inner(
-        &mut self,
+        &self,
         buffers: &mut RunBuffers<T, N, M, P>,
-        progress: Option<&mut (dyn FnMut(f64) + Send + 'static)>,
+        observers: &mut [SampleObserver<T, N, M, P>],
     ) -> Result<()> {
         let opts = &self.options;
         let mut recorder = Recorder {
-            progress,
+            observers,
             trajectory: &mut buffers.trajectory,
             metrics: &mut buffers.metrics,
             t0: opts.start,
@@ -956,7 +976,7 @@ fn stopped<T: Scalar, const N: usize>(e: Error, t: T, x: &SVector<T, N>) -> Erro
 
 /// Writes samples on the output grid and feeds the metrics at every step.
 struct Recorder<'a, T: Scalar, const N: usize, const M: usize, const P: usize> {
-    progress: Option<&'a mut (dyn FnMut(f64) + Send + 'static)>,
+    observers: &'a mut [SampleObserver<T, N, M, P>],
     trajectory: &'a mut Vec<Sample<T, N, M, P>>,
     metrics: &'a mut MetricsAccumulator<T, N, M>,
     t0: T,
@@ -1016,12 +1036,11 @@ impl<T: Scalar, const N: usize, const M: usize, const P: usize> Recorder<'_, T, 
 
     #[inline(never)]
     fn push_output(&mut self, o: &Observation<T, N, M, P>) {
-        // The capacity was sized for the whole grid; never grow inside the loop.
-        if self.trajectory.len() < self.trajectory.capacity() {
-            self.trajectory.push(o.sample());
-        }
-        if let Some(report) = self.progress.as_deref_mut() {
-            report(to_f64(o.t));
+        // The trajectory's capacity was sized for the whole grid: it never grows here.
+        let (sample, t) = (o.sample(), to_f64(o.t));
+        self.trajectory.observe(t, &sample);
+        for observer in self.observers.iter_mut() {
+            observer.observe(t, &sample);
         }
         if o.t >= self.end {
             self.done = true;
