@@ -282,4 +282,31 @@ mod tests {
         );
         assert_eq!(out.nominal, Vector1::new(0.0));
     }
+
+    /// The run's state is not in the controller: one built controller serves two runs at
+    /// once, each with s(t0) = 0 at its own start (docs/method.md §2 \[9\]).
+    #[test]
+    fn one_controller_serves_runs_from_different_starts() {
+        let c = IsmhFjrParams::<f64>::paper_sim1()
+            .build(SineReference::paper())
+            .unwrap();
+        let exo = Exogenous {
+            matched: Vector1::new(0.5),
+            unmatched: Vector1::new(0.3),
+            unmatched_rate: Vector1::new(-0.2),
+        };
+        let (xa, xb) = (
+            Vector4::new(0.1, 0.0, -0.1, 0.2),
+            Vector4::new(-0.4, 0.3, 0.2, -1.0),
+        );
+        let (ca, za) = c.start(0.0, &xa, &exo);
+        let (cb, zb) = c.start(0.0, &xb, &exo);
+        assert_ne!(ca, cb);
+        let (a, _) = c.evaluate(&ca, 0.0, &xa, &za, &exo);
+        let (b, _) = c.evaluate(&cb, 0.0, &xb, &zb, &exo);
+        assert_eq!((a.sliding[0], b.sliding[0]), (0.0, 0.0));
+        // Run A's s away from its start is D(x − x(t0)) − ζ with its own x(t0).
+        let (a2, _) = c.evaluate(&ca, 0.0, &xb, &za, &exo);
+        assert_eq!(a2.sliding, c.surface().d * (b.error - ca));
+    }
 }

@@ -17,7 +17,7 @@
 //! order) watch runs of any dimensions through [`AsRows`], as the scenario layer's do.
 //!
 //! ```
-//! use ismh::{AsRows, Observer, SampleRow};
+//! use ismh::{AsRows, Observer, Sample, SampleRow};
 //!
 //! /// Counts the samples and keeps the last time.
 //! #[derive(Default)]
@@ -27,13 +27,13 @@
 //!     fn observe(&mut self, t: f64, _: &S) { self.samples += 1; self.last = t; }
 //! }
 //! let mut rows = AsRows(Count::default());
-//! let sample = ismh::Sample::<f64, 1, 1, 0> {
+//! let sample = Sample::<f64, 1, 1, 0> {
 //!     t: 0.5, state: [1.0].into(), reference: 0.0, error: [-1.0].into(),
 //!     sliding: [0.0].into(), nominal: [0.0].into(), switching: [0.0].into(),
 //!     input: [0.0].into(), command: [0.0].into(), matched: [0.0].into(),
 //!     unmatched: nalgebra::SVector::zeros(),
 //! };
-//! rows.observe_init(0.0, 1.0);
+//! Observer::<Sample<f64, 1, 1, 0>>::observe_init(&mut rows, 0.0, 1.0);
 //! rows.observe(sample.time(), &sample);
 //! assert_eq!((rows.0.samples, rows.0.last, rows.0.span), (1, 0.5, (0.0, 1.0)));
 //! ```
