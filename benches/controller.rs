@@ -27,12 +27,20 @@ fn evaluate_one<C>(group: &mut BenchmarkGroup<'_, common::Clock>, name: &str, co
 where
     C: Controller<f64, 4, 1, 1, State = SVector<f64, 1>>,
 {
-    let controller = common::started(controller);
+    let context = common::started(&controller);
     let x = Vector4::from(STATE);
     let z = Vector1::new(INTEGRAL);
     let exo = common::exogenous(&paper_matched(), &paper_unmatched(), T);
     group.bench_function(BenchmarkId::new("evaluate", name), |b| {
-        b.iter(|| controller.evaluate(black_box(T), black_box(&x), black_box(&z), black_box(&exo)))
+        b.iter(|| {
+            controller.evaluate(
+                black_box(&context),
+                black_box(T),
+                black_box(&x),
+                black_box(&z),
+                black_box(&exo),
+            )
+        })
     });
 }
 
@@ -61,10 +69,10 @@ fn rhs_one<C>(group: &mut BenchmarkGroup<'_, common::Clock>, name: &str, control
 where
     C: Controller<f64, 4, 1, 1, State = SVector<f64, 1>>,
 {
-    let controller = common::started(controller);
+    let context = common::started(&controller);
     let plant = FlexibleJointRobot::paper();
     let actuator = paper_actuator();
-    let rhs = common::closed_loop(&controller, &plant, &actuator);
+    let rhs = common::closed_loop(&controller, &context, &plant, &actuator);
     let y = Augmented {
         plant: Vector4::from(STATE),
         controller: Vector1::new(INTEGRAL),

@@ -510,12 +510,18 @@ fn compare_problem<const D: usize>(
 /// The FJR iSMH controller of simulation 1 with the smooth law −Γ tanh(ξ/0.1).
 const TANH_WIDTH: f64 = 0.1;
 
-fn tanh_controller() -> Result<IsmhFjr<f64, SineReference<f64>>, Error> {
+/// The FJR controller with the smooth law.
+type TanhController = IsmhFjr<f64, SineReference<f64>>;
+
+/// The controller and the context of its run from x(0) = 0.
+fn tanh_controller() -> Result<(TanhController, SVector<f64, 4>), Error> {
     let params = IsmhFjrParams {
         switching: SwitchingFunction::Tanh { width: TANH_WIDTH },
         ..IsmhFjrParams::paper_sim1()
     };
-    Ok(common::started(params.build(SineReference::paper())?))
+    let controller = params.build(SineReference::paper())?;
+    let context = common::started(&controller);
+    Ok((controller, context))
 }
 
 fn to5(y: &LoopState) -> SVector<f64, 5> {
@@ -561,9 +567,9 @@ fn section_integrators(args: &Args) -> Result<Value, Error> {
         rows.push(compare_problem(&problems::LOGISTIC, tol, reps)?);
         rows.push(compare_problem(&problems::GAUSSIAN, tol, reps)?);
     }
-    let controller = tanh_controller()?;
+    let (controller, context) = tanh_controller()?;
     let (plant, actuator) = (FlexibleJointRobot::paper(), paper_actuator());
-    let rhs = closed_loop(&controller, &plant, &actuator);
+    let rhs = closed_loop(&controller, &context, &plant, &actuator);
     let fjr_tols: &[f64] = if args.quick {
         &[1e-6]
     } else {
@@ -816,9 +822,9 @@ fn section_python(args: &Args) -> Result<Value, Error> {
 
     // solve_ivp RK45 vs our Dopri5 on the tanh closed loop.
     let rk45 = &py["rk45"];
-    let controller = tanh_controller()?;
+    let (controller, context) = tanh_controller()?;
     let (plant, actuator) = (FlexibleJointRobot::paper(), paper_actuator());
-    let rhs = closed_loop(&controller, &plant, &actuator);
+    let rhs = closed_loop(&controller, &context, &plant, &actuator);
     let run_dopri5 = |tol_r: f64, tol_a: f64| -> Result<(LoopState, StepStats), ismh::Error> {
         let d = Dopri5::new(tol_r, tol_a)?.with_max_steps(u64::MAX / 4)?;
         let mut stats = StepStats::default();

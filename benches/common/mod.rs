@@ -317,17 +317,17 @@ where
     exo
 }
 
-/// The controller started at t = 0 from rest, as a run starts it.
-pub fn started<C: Controller<f64, 4, 1, 1>>(mut controller: C) -> C {
+/// The context of a run of `controller` started at t = 0 from rest, as a run starts it.
+pub fn started<C: Controller<f64, 4, 1, 1>>(controller: &C) -> C::Context {
     let exo = exogenous(&paper_matched(), &paper_unmatched(), 0.0);
-    let _ = controller.start(0.0, &SVector::zeros(), &exo);
-    controller
+    controller.start(0.0, &SVector::zeros(), &exo).0
 }
 
 /// The right-hand side `Simulator::run_continuous` integrates, for any FJR controller:
 /// disturbances, controller, actuator and plant dynamics.
 pub fn closed_loop<'a, C>(
     controller: &'a C,
+    context: &'a C::Context,
     plant: &'a FlexibleJointRobot<f64>,
     actuator: &'a Actuator<f64>,
 ) -> impl Fn(f64, &LoopState) -> LoopState + 'a
@@ -337,7 +337,7 @@ where
     let (w_m, w_u) = (paper_matched(), paper_unmatched());
     move |t, y| {
         let exo = exogenous_for(controller, &w_m, &w_u, t);
-        let (out, rate) = controller.evaluate(t, &y.plant, &y.controller, &exo);
+        let (out, rate) = controller.evaluate(context, t, &y.plant, &y.controller, &exo);
         let (u, _) = actuator.apply(&out.input);
         Augmented {
             plant: plant.dynamics(&y.plant, t, &u, &exo.matched, &exo.unmatched),

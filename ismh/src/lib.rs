@@ -33,12 +33,11 @@
 //!     fn input_matrix(&self, _: &SVector<f64, 1>, _: f64) -> SMatrix<f64, 1, 1> { Matrix1::new(1.0) }
 //!     fn unmatched_matrix(&self, _: &SVector<f64, 1>, _: f64) -> SMatrix<f64, 1, 0> { SMatrix::zeros() }
 //! }
-//! let mut surface = IntegralSlidingSurface::new(Matrix1::new(1.0));
+//! let surface = IntegralSlidingSurface::new(Matrix1::new(1.0));
 //! let x0 = Vector1::new(0.5);
-//! surface.start(&x0);
 //! let hinf = NonlinearHInf::new(QuadraticStorage::new(Matrix1::new(6.0))?, 1.0)?;
 //! let u0: SVector<f64, 1> = hinf.control(&Unstable, &x0, 0.0); // −½·6·x = −1.5
-//! let s = surface.value(&x0, &Vector1::zeros());                 // s(t0) = 0
+//! let s = surface.value(&x0, &x0, &Vector1::zeros());           // s(t0) = 0
 //! let xi = surface.switching_direction(&Unstable, &x0, 0.0, &s);
 //! let law = SwitchingLaw::new(2.0, SwitchingFunction::Sign)?;
 //! assert_eq!(u0[0], -1.5);
@@ -57,6 +56,7 @@ pub mod condition;
 pub mod error;
 pub mod hinf;
 pub mod model;
+pub mod params;
 pub mod scalar;
 pub mod sim;
 pub mod sliding;
@@ -72,17 +72,20 @@ pub use hinf::storage::{
 pub use model::channels::{ChannelSplit, PhysicalPlant, SplitChannels};
 pub use model::linearize::{Linearizable, Linearization};
 pub use model::system::{channel_coupling, AffineSystem, LinearSystem};
+pub use params::{Build, Checked, Validate};
 pub use scalar::{lit, sgn, to_f64, Scalar};
 pub use sim::actuator::Actuator;
 pub use sim::controller::{ControlOutput, Controller, Exogenous};
 pub use sim::integrator::{integrate, Integrator, RightHandSide, StepStats};
 pub use sim::metrics::{ErrorMetrics, Metrics, MetricsAccumulator};
+pub use sim::observer::{AsRows, Observer, SampleRow};
 pub use sim::signal::{
     BoxedSignal, Constant, ConstantReference, Reference, Signal, SignalSum, Sine, SineReference,
     Sinusoid, Square, Step, SumOfSines, VectorSignal, Zero,
 };
 pub use sim::simulator::{
-    write_csv_row, ControllerMode, Run, RunBuffers, Sample, SimulationOptions, Simulator,
+    write_csv_row, ControllerMode, Run, RunBuffers, Sample, SampleObserver, SimulationOptions,
+    Simulator,
 };
 pub use sim::state::{Augmented, OdeState};
 pub use sliding::surface::{

@@ -54,7 +54,8 @@ use crate::dynrun::{DynRun, MetricNaming};
 use crate::integrator::IntegratorSpec;
 use crate::limits::{Demand, Limits};
 use crate::registry::{
-    ControllerPlugin, Dims, DisturbanceBounds, PlantPlugin, ReferencePlugin, RunSetup, SignalPlugin,
+    ControllerPlugin, Dims, DisturbanceBounds, PlantPlugin, ReferencePlugin, RunObserver, RunSetup,
+    SignalPlugin,
 };
 use crate::{CliError, IoAction, Result};
 
@@ -643,21 +644,19 @@ impl Scenario {
     /// Checks, then runs the scenario. A run-time failure (divergence, step-size
     /// underflow) is kept in the returned run's `failure` with the partial trajectory.
     ///
+    /// An `observer` (e.g. a progress bar) watches the run: see [`RunObserver`].
+    ///
     /// # Errors
     /// Anything [`Scenario::check`] rejects.
-    pub fn run(&self, progress: Option<crate::registry::Progress>) -> ismh::Result<DynRun> {
+    pub fn run(&self, observer: Option<RunObserver>) -> ismh::Result<DynRun> {
         self.check()?;
         self.controller
-            .simulate(self.plant.build()?, self.setup(progress, false)?)
+            .simulate(self.plant.build()?, self.setup(observer, false)?)
     }
 
     /// What the controller needs to run this scenario; `dry_run` builds everything and
     /// integrates nothing (for [`Scenario::check`]).
-    fn setup(
-        &self,
-        progress: Option<crate::registry::Progress>,
-        dry_run: bool,
-    ) -> ismh::Result<RunSetup<'_>> {
+    fn setup(&self, observer: Option<RunObserver>, dry_run: bool) -> ismh::Result<RunSetup<'_>> {
         let (error_units, sliding_unit) = self.controller.units();
         Ok(RunSetup {
             reference: self.reference.as_deref(),
@@ -675,7 +674,7 @@ impl Scenario {
                 sliding_unit,
                 command_unit: self.actuator.unit.clone(),
             },
-            progress,
+            observer,
             dry_run,
         })
     }

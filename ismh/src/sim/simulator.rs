@@ -11,6 +11,8 @@
 //!   adaptive step size.
 //!
 //! All memory is allocated when [`Simulator::run`] starts; the loop allocates nothing.
+//! Observers ([`Simulator::add_observer`]) see every recorded sample, once each; the
+//! recorded trajectory is itself the built-in observer.
 
 use core::cell::Cell;
 use core::marker::PhantomData;
@@ -26,6 +28,7 @@ use crate::sim::actuator::Actuator;
 use crate::sim::controller::{ControlOutput, Controller, Exogenous};
 use crate::sim::integrator::{Integrator, RightHandSide, StepStats};
 use crate::sim::metrics::{Metrics, MetricsAccumulator};
+use crate::sim::observer::Observer;
 use crate::sim::signal::VectorSignal;
 use crate::sim::state::{Augmented, OdeState};
 
@@ -277,7 +280,8 @@ impl<T: Scalar, const N: usize, const M: usize, const P: usize> Run<T, N, M, P> 
 /// Memory of one run, allocated by [`Simulator::prepare`] before it starts.
 #[derive(Clone)]
 pub struct RunBuffers<T: Scalar, const N: usize, const M: usize, const P: usize> {
-    /// The recorded samples (capacity for the whole output grid).
+    /// The recorded samples (capacity for the whole output grid): the built-in
+    /// [`Observer`] of the run.
     pub trajectory: Vec<Sample<T, N, M, P>>,
     /// The figures of merit so far.
     pub metrics: MetricsAccumulator<T, N, M>,
@@ -303,8 +307,11 @@ pub struct RunBuffers<T: Scalar, const N: usize, const M: usize, const P: usize>
 ///     type TimeTerms = ();
 ///     fn time_terms(&self, _: f64) {}
 ///     fn name(&self) -> &str { "pd" }
-///     fn start(&mut self, _: f64, _: &SVector<f64, 2>, _: &Exogenous<f64, 1, 1>) -> Self::State { SVector::zeros() }
-///     fn evaluate_with(&self, _: f64, _: &(), x: &SVector<f64, 2>, _: &Self::State,
+///     type Context = ();
+///     fn start(&self, _: f64, _: &SVector<f64, 2>, _: &Exogenous<f64, 1, 1>) -> ((), Self::State) {
+///         ((), SVector::zeros())
+///     }
+///     fn evaluate_with(&self, _: &(), _: f64, _: &(), x: &SVector<f64, 2>, _: &Self::State,
 ///         _: &Exogenous<f64, 1, 1>) -> (ControlOutput<f64, 2, 1>, Self::State) {
 ///         let u = Vector1::new(-4.0 * x[0] - 4.0 * x[1]);
 ///         (ControlOutput { input: u, nominal: u, switching: Vector1::zeros(), sliding: Vector1::zeros(),
@@ -355,9 +362,13 @@ where
     pub initial_state: SVector<T, N>,
     /// Run settings.
     pub options: SimulationOptions<T>,
-    progress: Option<Box<dyn FnMut(f64) + Send>>,
+    observers: Vec<SampleObserver<T, N, M, P>>,
     _dims: PhantomData<([T; M], [T; P])>,
 }
+
+/// An observer of a run's recorded samples, as [`Simulator::add_observer`] keeps it.
+pub type SampleObserver<T, const N: usize, const M: usize, const P: usize> =
+    Box<dyn Observer<Sample<T, N, M, P>> + Send>;
 
 impl<T, Pl, C, I, Wm, Wu, const N: usize, const M: usize, const P: usize>
     Simulator<T, Pl, C, I, Wm, Wu, N, M, P>
@@ -380,15 +391,20 @@ where
             unmatched,
             initial_state: SVector::zeros(),
             options: SimulationOptions::default(),
-            progress: None,
+            observers: Vec::new(),
             _dims: PhantomData,
         }
     }
 
-    /// Calls `report` with the simulated time after every recorded output sample (for a
-    /// progress bar); one dynamic call per output sample, none per step.
-    pub fn on_progress(mut self, report: impl FnMut(f64) + Send + 'static) -> Self {
-        self.progress = Some(Box::new(report));
+    /// Adds an observer of every run: told [start, end] when a run starts, then given
+    /// each recorded output sample with its simulated time (one dynamic call per output
+    /// sample, none per step), then told the run's end — also when it fails. Observers
+    /// are called in the order they were added, after the trajectory is recorded.
+    pub fn add_observer(
+        mut self,
+        observer: impl Observer<Sample<T, N, M, P>> + Send + 'static,
+    ) -> Self {
+        self.observers.push(Box::new(observer));
         self
     }
 
@@ -514,20 +530,27 @@ where
     /// # Errors
     /// The failure that stopped the run; the buffers hold everything up to it.
     pub fn execute(&mut self, buffers: &mut RunBuffers<T, N, M, P>) -> Result<()> {
-        let mut progress = self.progress.take();
-        let outcome = self.execute_inner(buffers, progress.as_deref_mut());
-        self.progress = progress;
+        let mut observers = core::mem::take(&mut self.observers);
+        let (start, end) = (to_f64(self.options.start), to_f64(self.options.end));
+        for o in observers.iter_mut() {
+            o.observe_init(start, end);
+        }
+        let outcome = self.execute_inner(buffers, &mut observers);
+        for o in observers.iter_mut() {
+            o.observe_final();
+        }
+        self.observers = observers;
         outcome
     }
 
     fn execute_inner(
-        &mut self,
+        &self,
         buffers: &mut RunBuffers<T, N, M, P>,
-        progress: Option<&mut (dyn FnMut(f64) + Send + 'static)>,
+        observers: &mut [SampleObserver<T, N, M, P>],
     ) -> Result<()> {
         let opts = &self.options;
         let mut recorder = Recorder {
-            progress,
+            observers,
             trajectory: &mut buffers.trajectory,
             metrics: &mut buffers.metrics,
             t0: opts.start,
@@ -538,18 +561,21 @@ where
         };
         let t0 = opts.start;
         let exo0 = exogenous(&self.matched, &self.unmatched, t0, true);
-        let state0 = self.controller.start(t0, &self.initial_state, &exo0);
+        let (context, state0) = self.controller.start(t0, &self.initial_state, &exo0);
         let stats = &mut buffers.stats;
         match self.options.mode {
-            ControllerMode::Continuous => self.run_continuous(state0, &mut recorder, stats),
+            ControllerMode::Continuous => {
+                self.run_continuous(&context, state0, &mut recorder, stats)
+            }
             ControllerMode::Sampled { period } => {
-                self.run_sampled(state0, period, &mut recorder, stats)
+                self.run_sampled(&context, state0, period, &mut recorder, stats)
             }
         }
     }
 
     fn run_continuous(
         &self,
+        context: &C::Context,
         state0: C::State,
         rec: &mut Recorder<'_, T, N, M, P>,
         stats: &mut StepStats,
@@ -569,6 +595,7 @@ where
         let mut closed_loop = ClosedLoop {
             plant,
             controller,
+            context,
             actuator,
             matched,
             unmatched,
@@ -622,6 +649,7 @@ where
 
     fn run_sampled(
         &self,
+        context: &C::Context,
         mut state: C::State,
         period: T,
         rec: &mut Recorder<'_, T, N, M, P>,
@@ -650,7 +678,7 @@ where
         // state's rate.
         let sample_at = |t: T, x: &SVector<T, N>, state: &C::State| {
             let exo = exogenous(matched, unmatched, t, with_rate);
-            let (out, rate) = controller.evaluate(t, x, state, &exo);
+            let (out, rate) = controller.evaluate(context, t, x, state, &exo);
             let (input, command) = actuator.apply(&out.input);
             let o = Observation {
                 t,
@@ -686,7 +714,7 @@ where
             let observe = |tau: T, x: &SVector<T, N>| {
                 let w = exogenous(matched, unmatched, tau, with_rate);
                 let between = held_state.add_scaled(tau - sample_time, &rate);
-                let (out, _) = controller.evaluate(tau, x, &between, &w);
+                let (out, _) = controller.evaluate(context, tau, x, &between, &w);
                 let o = Observation {
                     t: tau,
                     state: *x,
@@ -766,6 +794,8 @@ where
 {
     plant: &'a Pl,
     controller: &'a C,
+    /// The run's context from [`Controller::start`].
+    context: &'a C::Context,
     actuator: &'a Actuator<T>,
     matched: &'a Wm,
     unmatched: &'a Wu,
@@ -800,9 +830,9 @@ where
     #[inline(always)]
     fn evaluate(&self, t: T, y: &LoopState<T, C::State, N>) -> Evaluation<T, C::State, N, M, P> {
         let (exo, terms) = self.at_time(t);
-        let (out, rate) = self
-            .controller
-            .evaluate_with(t, &terms, &y.plant, &y.controller, &exo);
+        let (out, rate) =
+            self.controller
+                .evaluate_with(self.context, t, &terms, &y.plant, &y.controller, &exo);
         Evaluation {
             t,
             y: *y,
@@ -844,9 +874,9 @@ where
     #[inline(always)]
     fn eval(&mut self, t: T, y: &LoopState<T, C::State, N>) -> LoopState<T, C::State, N> {
         let (exo, terms) = self.at_time(t);
-        let (out, rate) = self
-            .controller
-            .evaluate_with(t, &terms, &y.plant, &y.controller, &exo);
+        let (out, rate) =
+            self.controller
+                .evaluate_with(self.context, t, &terms, &y.plant, &y.controller, &exo);
         self.derivative(t, y, &exo, &out, rate)
     }
 }
@@ -973,7 +1003,7 @@ fn stopped<T: Scalar, const N: usize>(e: Error, t: T, x: &SVector<T, N>) -> Erro
 
 /// Writes samples on the output grid and feeds the metrics at every step.
 struct Recorder<'a, T: Scalar, const N: usize, const M: usize, const P: usize> {
-    progress: Option<&'a mut (dyn FnMut(f64) + Send + 'static)>,
+    observers: &'a mut [SampleObserver<T, N, M, P>],
     trajectory: &'a mut Vec<Sample<T, N, M, P>>,
     metrics: &'a mut MetricsAccumulator<T, N, M>,
     t0: T,
@@ -1033,12 +1063,11 @@ impl<T: Scalar, const N: usize, const M: usize, const P: usize> Recorder<'_, T, 
 
     #[inline(never)]
     fn push_output(&mut self, o: &Observation<T, N, M, P>) {
-        // The capacity was sized for the whole grid; never grow inside the loop.
-        if self.trajectory.len() < self.trajectory.capacity() {
-            self.trajectory.push(o.sample());
-        }
-        if let Some(report) = self.progress.as_deref_mut() {
-            report(to_f64(o.t));
+        // The trajectory's capacity was sized for the whole grid: it never grows here.
+        let (sample, t) = (o.sample(), to_f64(o.t));
+        self.trajectory.observe(t, &sample);
+        for observer in self.observers.iter_mut() {
+            observer.observe(t, &sample);
         }
         if o.t >= self.end {
             self.done = true;

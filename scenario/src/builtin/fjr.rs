@@ -60,7 +60,7 @@ plugin! {
             Some("flexible_joint")
         }
         fn validate(&self) -> Result<()> {
-            IsmhFjrParams::validate(self)
+            ismh::Validate::validate(self)
         }
         fn needs_reference(&self) -> bool {
             true
@@ -93,7 +93,7 @@ plugin! {
             "σ"
         }
         fn validate(&self) -> Result<()> {
-            CaoXuFjrParams::validate(self)
+            ismh::Validate::validate(self)
         }
         fn needs_reference(&self) -> bool {
             true

@@ -123,7 +123,7 @@ plugin! {
             Some("cart_pole")
         }
         fn validate(&self) -> Result<()> {
-            IsmhCartPoleParams::validate(self)
+            ismh::Validate::validate(self)
         }
         fn units(&self) -> (Vec<String>, String) {
             units(&["m", "rad", "m/s", "rad/s"], "")
@@ -150,7 +150,7 @@ plugin! {
             Some("flexible_arm2")
         }
         fn validate(&self) -> Result<()> {
-            IsmhArmParams::validate(self)
+            ismh::Validate::validate(self)
         }
         fn units(&self) -> (Vec<String>, String) {
             units(
@@ -182,7 +182,7 @@ plugin! {
             Some("flexible_joint")
         }
         fn validate(&self) -> Result<()> {
-            IsmhFjrVaryingParams::validate(self)
+            ismh::Validate::validate(self)
         }
         fn needs_reference(&self) -> bool {
             true
