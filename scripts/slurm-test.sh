@@ -10,7 +10,9 @@
 # Everything it started is stopped and everything it wrote is removed on exit; it gives
 # up after SLURM_TEST_TIMEOUT seconds (default 900).
 #
-#   sudo scripts/slurm-test.sh [path/to/ismh]   # default: builds it with cargo (debug)
+#   sudo scripts/slurm-test.sh [path/to/ismh]
+# Without a path it builds ismh with cargo's test profile (optimised, and the build that
+# `cargo test` has already made; the plain debug build is some 50 times slower).
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -44,6 +46,8 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT TERM
 
+left() { echo $((deadline > SECONDS ? deadline - SECONDS : 1)); }
+bounded() { timeout --kill-after=10 "$(left)" "$@" || fail "$* failed or timed out"; }
 wait_until() { # wait_until WHAT COMMAND...: polls COMMAND until it succeeds or time is up
   local what=$1; shift
   until "$@"; do
@@ -65,7 +69,7 @@ if [ $# -ge 1 ]; then
   ismh=$(realpath "$1")
 else
   say "building ismh"
-  (cd "$here" && cargo build -q -p ismh-cli)
+  (cd "$here" && cargo build -q -p ismh-cli --profile test)
   ismh=${CARGO_TARGET_DIR:-$here/target}/debug/ismh
   ismh=$(realpath "$ismh")
 fi
@@ -135,20 +139,20 @@ cd "$work"
 # The paper's simulation 1 (10 s at h = 1e-5): a few tenths of a second a run.
 cp "$here/scenarios/paper_sim1_ismh.toml" base.toml
 # As many runs as make a shard last about 5 s on this machine (so that a task can be
-# cancelled mid-way), measured on 4 runs: 3 grid values × S samples, S from 16 to 400.
+# cancelled mid-way), measured on 4 runs: 3 grid values × S samples, S from 8 to 400.
 t0=$EPOCHREALTIME
-"$ismh" --quiet sweep base.toml --samples 4 --threads 1 --out calibrate
+bounded "$ismh" --quiet sweep base.toml --samples 4 --threads 1 --out calibrate
 per_run=$(awk -v a="$t0" -v b="$EPOCHREALTIME" 'BEGIN { print (b - a) / 4 }')
-samples=$(awk -v t="$per_run" 'BEGIN { s = int(4 * 5 / t / 3) + 1; if (s < 16) s = 16; if (s > 400) s = 400; print s }')
+samples=$(awk -v t="$per_run" 'BEGIN { s = int(4 * 5 / t / 3) + 1; if (s < 8) s = 8; if (s > 400) s = 400; print s }')
 runs=$((3 * samples))
 say "$per_run s a run: $runs runs, $((runs / 4)) a shard"
 sweep_args=(base.toml --set 'plant.k=90:110:10' --sample 'plant.J=normal(0.02,0.001)' --samples "$samples" --seed 3)
 
 say "reference: the sweep on one machine"
-"$ismh" --quiet sweep "${sweep_args[@]}" --threads 1 --out local
+bounded "$ismh" --quiet sweep "${sweep_args[@]}" --threads 1 --out local
 
 say "submitting 4 array tasks and the merge job"
-"$ismh" --quiet cluster submit "${sweep_args[@]}" --shards 4 --threads 1 --out cl --submit
+bounded "$ismh" --quiet cluster submit "${sweep_args[@]}" --shards 4 --threads 1 --out cl --submit
 [ -f cl/cluster.json ] && [ -f cl/slurm/array.sbatch ] || fail "no scripts written"
 array_job=$(sed -n 's/^array job \([0-9]*\).*/\1/p' cl/slurm/jobs.log | head -1)
 merge_job=$(sed -n 's/.*merge job \([0-9]*\)$/\1/p' cl/slurm/jobs.log | head -1)
@@ -170,7 +174,7 @@ say "merge job refused as it should: $(grep -o 'cannot merge[^;]*' cl/slurm/merg
 "$ismh" cluster status cl | sed 's/^/  /'
 
 say "re-submitting the failed shard"
-"$ismh" --quiet cluster resubmit cl --submit
+bounded "$ismh" --quiet cluster resubmit cl --submit
 grep -q "tasks 1)" cl/slurm/jobs.log || fail "the re-submission did not run task 1 alone: $(cat cl/slurm/jobs.log)"
 wait_until "the re-submitted shard and merge job to end" queue_empty
 merge2=$(sed -n 's/.*merge job \([0-9]*\)$/\1/p' cl/slurm/jobs.log | tail -1)
@@ -182,7 +186,7 @@ say "merged results are byte-identical to the one-machine sweep ($runs runs)"
 # --- Scaling: the same sweep with 1 and 2 array tasks ----------------------------------------
 rate() { "$ismh" cluster status "$1" --json | sed -n 's/^  "throughput": \([0-9.e+-]*\),*$/\1/p'; }
 for tasks in 1 2; do
-  "$ismh" --quiet cluster submit "${sweep_args[@]}" --shards "$tasks" --threads 1 --out "scale$tasks" --submit
+  bounded "$ismh" --quiet cluster submit "${sweep_args[@]}" --shards "$tasks" --threads 1 --out "scale$tasks" --submit
   wait_until "the $tasks-task sweep" queue_empty
   cmp local/results.jsonl "scale$tasks/merged/results.jsonl" || fail "$tasks-task sweep: other bytes"
 done

@@ -74,15 +74,9 @@ impl ClusterDeclaration {
     pub fn read(dir: &Path) -> Result<Option<ClusterDeclaration>> {
         let path = dir.join(CLUSTER_FILE);
         match std::fs::read_to_string(&path) {
-            Ok(text) => {
-                serde_json::from_str(&text)
-                    .map(Some)
-                    .map_err(|e| SweepError::CorruptResults {
-                        path,
-                        line: e.line(),
-                        message: e.to_string(),
-                    })
-            }
+            Ok(text) => serde_json::from_str(&text)
+                .map(Some)
+                .map_err(crate::error::not_a("a cluster sweep declaration", path)),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
             Err(e) => Err(io_error("cannot read", path)(e)),
         }

@@ -143,3 +143,16 @@ pub(crate) fn io_error(
         source,
     }
 }
+
+/// The error for a JSON file of the sweep that does not parse as `what`.
+pub(crate) fn not_a(
+    what: &'static str,
+    path: PathBuf,
+) -> impl FnOnce(serde_json::Error) -> SweepError {
+    move |e| {
+        SweepError::Usage(format!(
+            "{} is not {what} ({e}): it was edited, or written by another program",
+            path.display()
+        ))
+    }
+}

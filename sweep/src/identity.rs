@@ -272,15 +272,9 @@ impl SweepIdentity {
     pub fn read(dir: &Path) -> Result<Option<SweepIdentity>> {
         let path = dir.join(IDENTITY_FILE);
         match std::fs::read_to_string(&path) {
-            Ok(text) => {
-                serde_json::from_str(&text)
-                    .map(Some)
-                    .map_err(|e| SweepError::CorruptResults {
-                        path,
-                        line: e.line(),
-                        message: e.to_string(),
-                    })
-            }
+            Ok(text) => serde_json::from_str(&text)
+                .map(Some)
+                .map_err(crate::error::not_a("a sweep identity", path)),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
             Err(e) => Err(io_error("cannot read", path)(e)),
         }
