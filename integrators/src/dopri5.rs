@@ -518,6 +518,164 @@ impl Dopri5 {
     }
 }
 
+impl Dopri5 {
+    /// The checks on entry to a step towards `t_end` from `(t0, y)`; a new `t_end` starts
+    /// a new integration (the step count of `max_steps` starts again).
+    fn enter<T: Scalar, S: OdeState<T>>(
+        &self,
+        ws: &mut Dopri5Workspace<T, S>,
+        t0: T,
+        y: &S,
+        t_end: T,
+    ) -> Result<()> {
+        let not_after = || {
+            Error::Config(format!(
+                "a step was requested towards t_end = {t_end}, which is not a finite time \
+                 after t = {t0}"
+            ))
+        };
+        if !crate::greater(t_end, t0) {
+            return Err(not_after());
+        }
+        self.rtol.check_len("dopri5 rtol", S::DIM)?;
+        self.atol.check_len("dopri5 atol", S::DIM)?;
+        if !y.is_finite() {
+            return Err(Error::NonFinite {
+                what: "state".into(),
+                t: to_f64(t0),
+                detail: ", on entry to a dopri5 step".into(),
+            });
+        }
+        if ws.call_end != t_end {
+            if !t_end.is_finite() {
+                return Err(not_after());
+            }
+            ws.call_end = t_end;
+            ws.call_attempts = 0;
+        }
+        Ok(())
+    }
+
+    /// Why no further trial step from `t0` is taken: the step limit, or step-size
+    /// underflow at `h` (a non-finite right-hand side when the trials failed on one at
+    /// `non_finite_at`).
+    #[cold]
+    fn no_step<T: Scalar>(
+        &self,
+        limit_hit: bool,
+        t0: T,
+        h: T,
+        non_finite_at: Option<f64>,
+    ) -> Error {
+        match (limit_hit, non_finite_at) {
+            (true, _) => Error::StepLimit {
+                t: to_f64(t0),
+                limit: self.max_steps,
+            },
+            (false, Some(t_bad)) => Error::NonFinite {
+                what: "right-hand side".into(),
+                t: t_bad,
+                detail: format!(
+                    ", in every trial step from t = {t0} down to h = {:e}",
+                    to_f64(h)
+                ),
+            },
+            (false, None) => Error::StepSizeUnderflow {
+                t: to_f64(t0),
+                step: to_f64(h),
+            },
+        }
+    }
+
+    /// The error estimate `h·Σ eᵢkᵢ` of a trial step in Hairer's RMS norm (16.6).
+    #[inline(always)]
+    fn error_norm<T: Scalar, S: OdeState<T>>(&self, h: T, y: &S, y_new: &S, k: &[S; STAGES]) -> T {
+        let err_dir = combine(&E, k);
+        let mut sum = T::zero();
+        let magnitude = |i: usize| y.component(i).abs().max(y_new.component(i).abs());
+        if let (Tolerance::Scalar(atol), Tolerance::Scalar(rtol)) = (&self.atol, &self.rtol) {
+            let (atol, rtol) = (lit::<T>(*atol), lit::<T>(*rtol));
+            for i in 0..S::DIM {
+                let sk = atol + rtol * magnitude(i);
+                sum += (h * err_dir.component(i) / sk).powi(2);
+            }
+        } else {
+            for i in 0..S::DIM {
+                let sk = self.scale(i, magnitude(i));
+                sum += (h * err_dir.component(i) / sk).powi(2);
+            }
+        }
+        if S::DIM == 0 {
+            T::zero()
+        } else {
+            (sum / lit::<T>(S::DIM as f64)).sqrt()
+        }
+    }
+}
+
+/// The step-size controller's constants in the scalar type (Hairer's `SAFE`, `FACC1`,
+/// `FACC2`, `BETA`, `EXPO1`, `UROUND`, `HMAX`).
+struct Control<T> {
+    safe: T,
+    facc1: T,
+    facc2: T,
+    beta: T,
+    expo1: T,
+    uround: T,
+    hmax: Option<T>,
+}
+
+impl<T: Scalar> Control<T> {
+    #[inline(always)]
+    fn new(d: &Dopri5) -> Self {
+        Control {
+            safe: lit(d.safety),
+            facc1: lit(1.0 / d.fac_min),
+            facc2: lit(1.0 / d.fac_max),
+            beta: lit(d.beta),
+            expo1: lit(0.2 - d.beta * 0.75),
+            uround: d.uround.map_or_else(T::default_epsilon, lit),
+            hmax: d.max_step.map(lit),
+        }
+    }
+
+    /// `h` limited to `HMAX`.
+    #[inline(always)]
+    fn limit(&self, h: T) -> T {
+        self.hmax.map_or(h, |m| h.min(m))
+    }
+
+    /// The next step size after an accepted step of size `h` with error `err` (Hairer's
+    /// PI controller, (16.7)); `h_proposed` is the size before a shortening to land on
+    /// `t_end` (`last`).
+    #[inline(always)]
+    fn after_accepted<S>(
+        &self,
+        ws: &Dopri5Workspace<T, S>,
+        err: T,
+        h: T,
+        h_proposed: T,
+        last: bool,
+    ) -> T {
+        let fac11 = err.powf(self.expo1);
+        let fac_raw = fac11 / ws.facold.powf(self.beta) / self.safe;
+        let fac = self.facc2.max(self.facc1.min(fac_raw));
+        let mut h_new = h / fac;
+        if last && fac_raw <= T::one() {
+            // A step shortened to land on t_end says little about the step size the
+            // solution allows (for a very short one its error estimate is rounding
+            // noise), so unless it asks for a smaller step, continue from the step
+            // proposed before the shortening.
+            h_new = h_new.max(h_proposed);
+        }
+        h_new = self.limit(h_new);
+        if ws.last_rejected {
+            h_new = h_new.min(h.max(h_proposed));
+        }
+        h_new
+    }
+}
+
 /// The stiffness test's state (Hairer's `HLAMB`, `IASTI`, `NONSTI`).
 #[derive(Clone, Copy, Debug)]
 struct StiffnessTest<T> {
@@ -730,40 +888,10 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
         F: RightHandSide<T, S>,
     {
         let t0 = *t;
-        let not_after = || {
-            Error::Config(format!(
-                "a step was requested towards t_end = {t_end}, which is not a finite time \
-                 after t = {t0}"
-            ))
-        };
-        if !crate::greater(t_end, t0) {
-            return Err(not_after());
-        }
-        self.rtol.check_len("dopri5 rtol", S::DIM)?;
-        self.atol.check_len("dopri5 atol", S::DIM)?;
-        if !y.is_finite() {
-            return Err(Error::NonFinite {
-                what: "state".into(),
-                t: to_f64(t0),
-                detail: ", on entry to a dopri5 step".into(),
-            });
-        }
-        if ws.call_end != t_end {
-            if !t_end.is_finite() {
-                return Err(not_after());
-            }
-            ws.call_end = t_end;
-            ws.call_attempts = 0;
-        }
+        self.enter(ws, t0, y, t_end)?;
 
-        let safe: T = lit(self.safety);
-        let facc1: T = lit(1.0 / self.fac_min);
-        let facc2: T = lit(1.0 / self.fac_max);
-        let beta: T = lit(self.beta);
-        let expo1: T = lit(0.2 - self.beta * 0.75);
-        let uround: T = self.uround.map_or_else(T::default_epsilon, lit);
-        let hmax: Option<T> = self.max_step.map(lit);
-        let limit = |h: T| hmax.map_or(h, |m| h.min(m));
+        let control = Control::<T>::new(self);
+        let limit = |h: T| control.limit(h);
 
         // With a valid first-same-as-last derivative `first` is the same value.
         if !ws.k1_valid {
@@ -793,29 +921,13 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
         let mut non_finite_at: Option<f64> = None;
 
         loop {
-            if ws.call_attempts >= self.max_steps {
+            let limit_hit = ws.call_attempts >= self.max_steps;
+            if limit_hit
+                || !crate::greater(h, T::zero())
+                || lit::<T>(0.1) * h <= t0.abs() * control.uround
+            {
                 ws.h = Some(h);
-                return Err(Error::StepLimit {
-                    t: to_f64(t0),
-                    limit: self.max_steps,
-                });
-            }
-            if !crate::greater(h, T::zero()) || lit::<T>(0.1) * h <= t0.abs() * uround {
-                ws.h = Some(h);
-                return Err(match non_finite_at {
-                    Some(t_bad) => Error::NonFinite {
-                        what: "right-hand side".into(),
-                        t: t_bad,
-                        detail: format!(
-                            ", in every trial step from t = {t0} down to h = {:e}",
-                            to_f64(h)
-                        ),
-                    },
-                    None => Error::StepSizeUnderflow {
-                        t: to_f64(t0),
-                        step: to_f64(h),
-                    },
-                });
+                return Err(self.no_step(limit_hit, t0, h, non_finite_at));
             }
             let h_proposed = h;
             let last = t0 + lit::<T>(1.01) * h >= t_end;
@@ -842,47 +954,13 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
                 k7,
             ];
 
-            // Error estimate h·Σ eᵢkᵢ in Hairer's RMS norm.
-            let err_dir = combine(&E, &k);
-            let mut sum = T::zero();
-            let magnitude = |i: usize| y.component(i).abs().max(y_new.component(i).abs());
-            if let (Tolerance::Scalar(atol), Tolerance::Scalar(rtol)) = (&self.atol, &self.rtol) {
-                let (atol, rtol) = (lit::<T>(*atol), lit::<T>(*rtol));
-                for i in 0..S::DIM {
-                    let sk = atol + rtol * magnitude(i);
-                    sum += (h * err_dir.component(i) / sk).powi(2);
-                }
-            } else {
-                for i in 0..S::DIM {
-                    let sk = self.scale(i, magnitude(i));
-                    sum += (h * err_dir.component(i) / sk).powi(2);
-                }
-            }
-            let err = if S::DIM == 0 {
-                T::zero()
-            } else {
-                (sum / lit::<T>(S::DIM as f64)).sqrt()
-            };
+            let err = self.error_norm(h, y, &y_new, &k);
             // A non-finite k7 makes err non-finite (its error weight e₇ ≠ 0).
             let finite = err.is_finite() && y_new.is_finite();
 
             if finite && err <= T::one() {
                 // Accepted.
-                let fac11 = err.powf(expo1);
-                let fac_raw = fac11 / ws.facold.powf(beta) / safe;
-                let fac = facc2.max(facc1.min(fac_raw));
-                let mut h_new = h / fac;
-                if last && fac_raw <= T::one() {
-                    // A step shortened to land on t_end says little about the step size
-                    // the solution allows (for a very short one its error estimate is
-                    // rounding noise), so unless it asks for a smaller step, continue
-                    // from the step proposed before the shortening.
-                    h_new = h_new.max(h_proposed);
-                }
-                h_new = limit(h_new);
-                if ws.last_rejected {
-                    h_new = h_new.min(h.max(h_proposed));
-                }
+                let h_new = control.after_accepted(ws, err, h, h_proposed, last);
                 ws.facold = err.max(lit(1e-4));
                 ws.last_rejected = false;
                 ws.accepted += 1;
@@ -909,10 +987,10 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
             // Rejected.
             let shrink = if finite {
                 non_finite_at = None;
-                facc1.min(err.powf(expo1) / safe)
+                control.facc1.min(err.powf(control.expo1) / control.safe)
             } else {
                 non_finite_at = self.diagnose(t0, h, t_new, y, &y_new, &k)?;
-                facc1
+                control.facc1
             };
             h /= shrink;
             ws.last_rejected = true;

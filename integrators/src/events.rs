@@ -814,7 +814,8 @@ impl<'i, T: Scalar, S: OdeState<T>, I: Integrator<T>> EventDriver<'i, T, S, I> {
         self.integrator.restart(&mut self.workspace);
     }
 
-    /// Integrates towards `t_end` until the first of: `t_end`, a time event, an event.
+    /// Integrates towards `t_end` until the first of: `t_end`, a time event (one at
+    /// `t_end` is reported as [`Stop::TimeEvent`]), an event. Never beyond `t_end`.
     ///
     /// # Errors
     /// What the integrator reports, and [`Error::Config`] when `t_end` is not after the
@@ -824,6 +825,11 @@ impl<'i, T: Scalar, S: OdeState<T>, I: Integrator<T>> EventDriver<'i, T, S, I> {
         F: RightHandSide<T, S>,
         G: EventFunctions<T, S>,
     {
+        if self.pending.is_some_and(|p| p.t > t_end) {
+            // The step of the last event goes beyond the new end: integrate afresh from
+            // the event instead.
+            self.restart();
+        }
         if let Some(p) = self.pending.take() {
             // Still inside the step of the last event: later events of the same step.
             if let Some(stop) = self.locate(rhs, events, p)? {

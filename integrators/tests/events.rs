@@ -267,6 +267,36 @@ fn double_crossings_inside_one_step_are_found() {
 }
 
 #[test]
+fn advancing_to_an_earlier_end_after_an_event_stops_there() {
+    // One step covers [0, 1]; events at y = 0.3 and 0.7. After the first, ask for t = 0.5:
+    // the driver stops at 0.5 (not at the step end), then finds 0.7 later.
+    let mut events = EventSet::new([Direction::Either; 2], |_t: f64, y: &Vector1<f64>| {
+        [y[0] - 0.3, y[0] - 0.7]
+    });
+    let dopri5 = Dopri5::new(1e-8, 1e-8)
+        .unwrap()
+        .with_initial_step(1.0)
+        .unwrap();
+    let mut rhs = |_t: f64, _y: &Vector1<f64>| Vector1::new(1.0);
+    let mut driver = EventDriver::new(&dopri5, 0.0, Vector1::new(0.0), &events).unwrap();
+    let Stop::Event(first) = driver.advance(&mut rhs, &mut events, 1.0).unwrap() else {
+        panic!()
+    };
+    assert_eq!(first.index, 0);
+    assert_eq!(
+        driver.advance(&mut rhs, &mut events, 0.5).unwrap(),
+        Stop::End
+    );
+    assert_eq!(driver.t(), 0.5);
+    assert!((driver.y()[0] - 0.5).abs() < 1e-15);
+    let Stop::Event(second) = driver.advance(&mut rhs, &mut events, 1.0).unwrap() else {
+        panic!()
+    };
+    assert_eq!(second.index, 1);
+    assert!((second.t - 0.7).abs() < 1e-15);
+}
+
+#[test]
 fn several_functions_per_step_take_the_earliest() {
     // Thresholds y = 0.7, 0.3, 0.5 in one step: reported in time order, with their index.
     let mut events = EventSet::new([Direction::Either; 3], |_t: f64, y: &Vector1<f64>| {
