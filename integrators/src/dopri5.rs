@@ -520,7 +520,9 @@ impl Dopri5 {
 
 impl Dopri5 {
     /// The checks on entry to a step towards `t_end` from `(t0, y)`; a new `t_end` starts
-    /// a new integration (the step count of `max_steps` starts again).
+    /// a new integration (the step count of `max_steps` starts again, and the lengths of
+    /// per-component tolerances are checked against the state).
+    #[inline(always)]
     fn enter<T: Scalar, S: OdeState<T>>(
         &self,
         ws: &mut Dopri5Workspace<T, S>,
@@ -537,8 +539,6 @@ impl Dopri5 {
         if !crate::greater(t_end, t0) {
             return Err(not_after());
         }
-        self.rtol.check_len("dopri5 rtol", S::DIM)?;
-        self.atol.check_len("dopri5 atol", S::DIM)?;
         if !y.is_finite() {
             return Err(Error::NonFinite {
                 what: "state".into(),
@@ -550,6 +550,8 @@ impl Dopri5 {
             if !t_end.is_finite() {
                 return Err(not_after());
             }
+            self.rtol.check_len("dopri5 rtol", S::DIM)?;
+            self.atol.check_len("dopri5 atol", S::DIM)?;
             ws.call_end = t_end;
             ws.call_attempts = 0;
         }
@@ -560,6 +562,7 @@ impl Dopri5 {
     /// underflow at `h` (a non-finite right-hand side when the trials failed on one at
     /// `non_finite_at`).
     #[cold]
+    #[inline(never)]
     fn no_step<T: Scalar>(
         &self,
         limit_hit: bool,
