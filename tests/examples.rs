@@ -1,5 +1,5 @@
 //! The paper examples write one CSV per controller and one metrics.json with the
-//! figure names of spec §9 (run here on a short horizon through the same code path as
+//! figure names of docs/method.md §9 (run here on a short horizon through the same code path as
 //! `cargo run --release --example paper_sim1`).
 
 use clap::Parser;

@@ -1,4 +1,4 @@
-//! Theory tests of the FJR closed loop against the method specification: the error
+//! Theory tests of the FJR closed loop against docs/method.md: the error
 //! system \[35\]–\[36\], the sliding mode when Γ exceeds the bound of \[11\], the HJI
 //! certificate of the corrected \[43\]–\[49\], and the closed-loop eigenvalues.
 
@@ -24,7 +24,7 @@ fn settings(horizon: f64, step: f64, output: f64) -> RunSettings {
 }
 
 /// With oracle derivatives, the recorded errors obey ẋ = f(x) + B(u + w_m) + B⊥ w_u of
-/// spec §4 (checked by central differences on a fine grid, smooth switching law).
+/// docs/method.md §4 (checked by central differences on a fine grid, smooth switching law).
 #[test]
 fn plant_errors_satisfy_the_error_system() {
     for sim in [PaperSimulation::One, PaperSimulation::Two] {
@@ -92,7 +92,7 @@ fn sup_sliding(gain: f64, step: f64, function: SwitchingFunction<f64>) -> (f64, 
     (run.metrics.sup_abs_sliding, holds)
 }
 
-/// Γ > W_m + …: the sliding variable stays O(h) for the square-wave w_m (spec §2); with
+/// Γ > W_m + …: the sliding variable stays O(h) for the square-wave w_m (docs/method.md §2); with
 /// the paper's Γ = 0.05 it does not, and the conditions say why (erratum E2).
 #[test]
 fn sliding_mode_exists_exactly_when_the_gain_condition_holds() {

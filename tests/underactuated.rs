@@ -1,5 +1,5 @@
 //! Closed-loop runs of the plants beyond the one-link FJR, checked against the theory of
-//! spec §2–§3: the ISM keeps the sliding variable O(h) when Γ exceeds its (state
+//! docs/method.md §2–§3: the ISM keeps the sliding variable O(h) when Γ exceeds its (state
 //! dependent) bound and makes the motion independent of the matched disturbance; the
 //! regulators reach their set points; the time-varying storage satisfies the dissipation
 //! inequality of the H∞ theorem along the closed loop. Also: the new plugins are
@@ -110,7 +110,7 @@ fn cart_pole_is_stabilised_from_a_tilt_under_both_disturbances() {
     let gamma = params.switching_gain;
     let mut band: f64 = 0.0;
     for s in &run.trajectory {
-        // Γ above the bound of spec §2 at every visited state (B depends on θ).
+        // Γ above the bound of docs/method.md §2 at every visited state (B depends on θ).
         let bound = params.gain_requirement(&s.state, w_m, w_u).unwrap();
         assert!(gamma > bound, "Γ = {gamma} ≤ {bound} at {:?}", s.state);
         // The discrete-time sliding band: one step moves s by at most h|DB|(Γ + W).
@@ -236,7 +236,7 @@ fn arm_moves_to_and_holds_the_set_point_under_both_disturbances() {
 #[test]
 fn varying_stiffness_loop_satisfies_the_dissipation_inequality_of_its_time_varying_storage() {
     // Exact derivatives make the error system of the controller exact; on the sliding
-    // manifold the H∞ theorem (spec §3) gives, with V(x, t) = xᵀX(t)x,
+    // manifold the H∞ theorem (docs/method.md §3) gives, with V(x, t) = xᵀX(t)x,
     // ∫(ρ²‖x‖² + ‖u0‖² + ε‖x‖²) dt + V(x(T), T) − V(x(0), 0) ≤ γ² ∫ w_u² dt.
     // Holding q_d = 0 from rest at q = 0 starts at x(0) = 0: the L2-gain bound itself.
     let params = IsmhFjrVaryingParams {

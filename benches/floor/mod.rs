@@ -2,7 +2,7 @@
 //! no framework types at all — plain `f64` arrays, constants, the same equations and the
 //! same classical RK4 — as the bound the framework's abstraction cost is measured against.
 //!
-//! Scenario (spec §4, §8): plant m = 1.0001, k = 100, J = 0.02, g = 9.81, zero initial
+//! Scenario (docs/method.md §4, §8): plant m = 1.0001, k = 100, J = 0.02, g = 9.81, zero initial
 //! state; reference q_d = sin 3t; w_m = square wave of amplitude 1 at 1 rad/s with
 //! MATLAB's phase, w_u = sin t; gains k_pc = 50, k_dc = 5, k_pf = 10, k_df = 1, β4 = 5,
 //! β6 = 100, Γ = 0.05; D = (0 0 0 1); the corrected sign law u1 = +Γ sgn(s) (written as
@@ -11,7 +11,7 @@
 //!
 //! **The same work as the framework.** `ismh::Simulator::run_continuous` integrates the
 //! augmented state (q, q̇, θ, θ̇, ζ) — ζ the ISM integral — and after every accepted step
-//! evaluates the controller once more (`observe`) to feed the figures of merit of spec §9
+//! evaluates the controller once more (`observe`) to feed the figures of merit of docs/method.md §9
 //! and checks every recorded quantity for finiteness; that evaluation also serves the next
 //! step's first stage, and the disturbances are evaluated once per distinct stage time;
 //! every `output_interval` it stores one sample. The floor does exactly that per step: 4

@@ -107,7 +107,7 @@ fn hinf(l: &LoadedScenario) -> HinfReport {
         .unwrap()
 }
 
-/// ‖G(jω)‖ of the exact model, written out from the certificate specification's closed
+/// ‖G(jω)‖ of the exact model, written out from docs/method.md §6's closed
 /// form: ρ·sqrt((1 + ω²)/((k_pc − mω²)² + k_dc²ω²)) (w_u → u0 is zero, so only the link
 /// errors and x3 = (m ẍ1 + k_pc x1 + k_dc ẋ1 + w_u)/k … collapse to this).
 fn exact_gain_at(g: Gains, rho: f64, w: f64) -> f64 {

@@ -8,14 +8,14 @@
 //!   τ = g(q*) − K_P(θ − θ*) − K_D θ̇ + u0 + u1.
 //! * Surface D = [0 0 0 I] (n × 4n) selecting the rotor-velocity errors: DB = J⁻¹ is
 //!   n × n and D B⊥ = 0, so the ISM is genuinely multi-input, rejects the matched motor
-//!   disturbances w_m channel by channel and needs Γᵢ > W_m only (spec §2), and
+//!   disturbances w_m channel by channel and needs Γᵢ > W_m only (docs/method.md §2), and
 //!   g1 = B⊥ = (0, M(q)⁻¹, 0, 0).
 //! * u0 = −½Bᵀ∇V with V = eᵀXe from the H∞ ARE of the numerically linearised error
 //!   system (the arm provides no analytic Jacobian: finite differences,
 //!   [`Linearization::numerical`]), with block weights on (q, q̇, θ, θ̇) errors.
 //!
 //! The parts allow set points; tracking a link trajectory would need the n-link
-//! backstepping of spec §4 (θ_d and its derivatives through M(q)⁻¹), which is not here.
+//! backstepping of docs/method.md §4 (θ_d and its derivatives through M(q)⁻¹), which is not here.
 
 use ismh::model::linearize::Linearization;
 use ismh::{

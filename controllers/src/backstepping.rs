@@ -1,5 +1,5 @@
 //! The backstepping structure shared by the iSMH and Cao–Xu controllers for the FJR
-//! (spec §4 \[31\]–\[36\], §5 \[53\], \[56\]).
+//! (docs/method.md §4 \[31\]–\[36\], §5 \[53\], \[56\]).
 //!
 //! From the link reference q_d and the PD gains (k_pc, k_dc) the controller builds a
 //! desired rotor angle θ_d \[34\]; the tracking errors \[32\]
@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DerivativeModel {
-    /// Realisable: evaluate q̈, q⃛ on the nominal model with w_u := 0 (spec §4). The
+    /// Realisable: evaluate q̈, q⃛ on the nominal model with w_u := 0 (docs/method.md §4). The
     /// mismatch acts as a small extra disturbance, O(k_dc w_u/(k m)).
     #[default]
     Nominal,

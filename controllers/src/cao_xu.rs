@@ -1,4 +1,4 @@
-//! The Cao–Xu comparison controller for the flexible-joint robot (spec §5: \[53\], \[56\],
+//! The Cao–Xu comparison controller for the flexible-joint robot (docs/method.md §5: \[53\], \[56\],
 //! \[61\], \[62\]).
 //!
 //! The same backstepping structure with its own gains (k_p2, k_d2 inside θ_d \[56\]; k_p1,

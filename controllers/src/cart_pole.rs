@@ -11,7 +11,7 @@
 //!   stays positive for every tilt.
 //! * u0 = −½B(x)ᵀ∇V with V = xᵀXx from the H∞ ARE of the linearisation, with
 //!   ‖h1‖² = Σ wᵢxᵢ², F = εI, designed with the margin δ (F + δI).
-//! * The matched disturbance of spec §1 is the cart force d plus the matched part
+//! * The matched disturbance of docs/method.md §1 is the cart force d plus the matched part
 //!   L_m(θ) τ_d of the pole torque, so the gain condition is
 //!   Γ > W_d + |L_m(θ)| W_τ + |(DB)⁻¹ D B⊥| W_τ, state dependent through θ:
 //!   [`IsmhCartPoleParams::gain_requirement`] evaluates it at a state,
@@ -147,7 +147,7 @@ impl IsmhCartPoleParams {
         Ok(self.design()?.controller)
     }
 
-    /// The exact ISM gain bound at the plant state x (spec §2 with the total matched
+    /// The exact ISM gain bound at the plant state x (docs/method.md §2 with the total matched
     /// disturbance of the module docs):
     /// W_d + ‖L_m(x)‖∞ W_τ + ‖(DB)⁻¹ D B⊥‖∞ W_τ, computed with
     /// [`IntegralSlidingSurface::gain_bounds`] and [`ismh::SplitChannels::matched_bound`].

@@ -1,5 +1,5 @@
-//! The H∞ certificate of the iSMH controller for the flexible-joint robot (spec §4, §6
-//! and the certificate specification: corrected \[43\]–\[49\]), and the true L2 gain it
+//! The H∞ certificate of the iSMH controller for the flexible-joint robot (docs/method.md §4, §6
+//! and docs/method.md §6: corrected \[43\]–\[49\]), and the true L2 gain it
 //! bounds.
 //!
 //! Storage V = ½β1x1² + ½β2x2² + ½β3x3² + ½β4x4² + β5x1x2 + β6x3x4 \[42\], output

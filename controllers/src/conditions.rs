@@ -1,4 +1,4 @@
-//! The gain conditions of the two FJR controllers (spec §2, \[11\], \[63\]).
+//! The gain conditions of the two FJR controllers (docs/method.md §2, \[11\], \[63\]).
 
 use ismh::{to_f64, Condition, IntegralSlidingSurface, Result, Scalar};
 use ismh_plants::FjrParameters;

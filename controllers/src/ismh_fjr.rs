@@ -1,4 +1,4 @@
-//! The iSMH tracking controller for the flexible-joint robot (spec §4: \[31\], \[34\],
+//! The iSMH tracking controller for the flexible-joint robot (docs/method.md §4: \[31\], \[34\],
 //! \[37\]–\[50\], with the corrected switching law of erratum E1).
 //!
 //! u0 is the nonlinear H∞ feedback of the storage function \[42\],

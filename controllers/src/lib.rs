@@ -1,10 +1,10 @@
 //! # ismh-controllers — controllers for the flexible-joint robot
 //!
-//! * [`IsmhFjr`] — the paper's iSMH tracking controller (spec §4), built by
+//! * [`IsmhFjr`] — the paper's iSMH tracking controller (docs/method.md §4), built by
 //!   [`IsmhFjrParams::build`]: backstepping errors, an integral sliding surface with the
 //!   corrected switching law (erratum E1) and the nonlinear H∞ feedback of the storage
 //!   function \[42\].
-//! * [`CaoXuFjr`] — the Cao–Xu comparison controller (spec §5), built by
+//! * [`CaoXuFjr`] — the Cao–Xu comparison controller (docs/method.md §5), built by
 //!   [`CaoXuFjrParams::build`].
 //!
 //! Both are the same [`FjrSlidingController`] assembled from the core's generic parts

@@ -1,4 +1,4 @@
-//! A set-point regulator for any plant of spec §1, assembled from the core's generic
+//! A set-point regulator for any plant of docs/method.md §1, assembled from the core's generic
 //! parts only: a static pre-feedback, an [`IntegralSlidingSurface`] with a
 //! [`SwitchingLaw`], and a nonlinear H∞ feedback u0 = −½Bᵀ∇V from a storage function
 //! designed on the linearisation by [`ismh::hinf::riccati`].
@@ -163,7 +163,7 @@ where
     H: HInfController<T, N, M>,
 {
     /// The ISM gain bounds at the plant state x for bounds W_m, W_u on the matched and
-    /// unmatched disturbances of spec §1 ([`IntegralSlidingSurface::gain_bounds`] on
+    /// unmatched disturbances of docs/method.md §1 ([`IntegralSlidingSurface::gain_bounds`] on
     /// the error system).
     ///
     /// # Errors

@@ -1,5 +1,5 @@
 //! The iSMH tracking controller for the flexible-joint robot with periodic stiffness
-//! k(t) = k0(1 + a sin ω_k t): the backstepping of spec §4 with the model's k(t), an
+//! k(t) = k0(1 + a sin ω_k t): the backstepping of docs/method.md §4 with the model's k(t), an
 //! integral sliding surface, and a nonlinear H∞ feedback from a **time-varying** storage
 //! V(x,t) = ½xᵀP(t)x designed by [`ismh::hinf::periodic`] — the ∂V/∂t term of the HJI
 //! residual \[19\] at work.
@@ -17,7 +17,7 @@
 //! q̈ = (−g sin q − k(q−θ) + w_u)/m,   q⃛ = (−g cos q q̇ − k̇(q−θ) − k(q̇−θ̇) + ẇ_u)/m
 //! ```
 //!
-//! (nominal derivatives: w_u := 0, as in spec §4; exact: the oracle). The torque
+//! (nominal derivatives: w_u := 0, as in docs/method.md §4; exact: the oracle). The torque
 //! τ = k(t)(θ − q) + k_df x4 + k_pf x3 + J θ̈_d + u gives the error system
 //!
 //! ```text
@@ -496,7 +496,7 @@ impl IsmhFjrVaryingParams {
 
     /// The ISM gain condition Γ > W_m + ‖(DB)⁻¹DB⊥‖∞ W_u (= W_m here: D B⊥ = 0), exact
     /// with exact derivatives; the nominal derivative model adds a matched remainder of
-    /// order k_dc W_u/(k m) (spec §4), which the margin of Γ must cover.
+    /// order k_dc W_u/(k m) (docs/method.md §4), which the margin of Γ must cover.
     ///
     /// # Errors
     /// Invalid parameters.

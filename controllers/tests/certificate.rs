@@ -1,4 +1,4 @@
-//! The FJR H∞ certificate against the numbers of the certificate specification
+//! The FJR H∞ certificate against the numbers of docs/method.md §6
 //! (`hinf-certificate.md`), by independent routes where possible: closed-form d_i vs
 //! the HJI matrix of the actual error system, sampling + local search vs eigenvalues,
 //! closed-form gain vs Hamiltonian iteration vs frequency sweep.

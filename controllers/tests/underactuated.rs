@@ -420,7 +420,7 @@ fn backstepping_with_varying_stiffness_gives_the_claimed_error_system() {
             "{fd} vs {claimed}"
         );
     }
-    // With a = 0 the errors are those of the constant-stiffness backstepping of spec §4.
+    // With a = 0 the errors are those of the constant-stiffness backstepping of docs/method.md §4.
     let flat = VaryingStiffnessParameters::from_fjr(ismh_plants::FjrParameters::paper(), 0.0, 2.0);
     let vb = VaryingBackstepping {
         error_system: ismh_controllers::varying::VaryingFjrErrorSystem {

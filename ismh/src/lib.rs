@@ -8,7 +8,7 @@
 //! crates `ismh-plants`, `ismh-controllers` and `ismh-integrators`.
 //!
 //! Equation numbers `[n]` refer to the source paper as restated in the project's method
-//! specification (spec §1–§9).
+//! (docs/method.md §1–§16).
 //!
 //! ## The method in five pieces
 //!

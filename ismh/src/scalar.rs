@@ -33,7 +33,7 @@ pub fn to_f64<T: Scalar>(value: T) -> f64 {
     value.to_f64().unwrap_or(f64::NAN)
 }
 
-/// Sign function with `sgn(0) = 0`, as used in the switching laws (spec §2).
+/// Sign function with `sgn(0) = 0`, as used in the switching laws (docs/method.md §2).
 #[inline(always)]
 pub fn sgn<T: Scalar>(value: T) -> T {
     if value > T::zero() {

@@ -1,4 +1,4 @@
-//! Writing runs: trajectory CSV, `metrics.json` with the figure names of spec §9, and
+//! Writing runs: trajectory CSV, `metrics.json` with the figure names of docs/method.md §9, and
 //! readable tables.
 
 use std::fs;

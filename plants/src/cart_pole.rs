@@ -1,5 +1,5 @@
 //! The cart–pole (inverted pendulum on a cart), declared by its physical channels and
-//! turned into the system class of spec §1 by [`ismh::SplitChannels`].
+//! turned into the system class of docs/method.md §1 by [`ismh::SplitChannels`].
 //!
 //! State x = (p, θ, ṗ, θ̇): cart position p, pole angle θ from the upright (positive
 //! towards +p). Input F: the force on the cart; matched disturbance d: a force on the

@@ -14,7 +14,7 @@
 //! f = (q̇, M⁻¹(−C q̇ − g − K(q − θ)), θ̇, J⁻¹K(q − θ)),   B = (0, 0, 0, J⁻¹),   B⊥ = (0, M(q)⁻¹, 0, 0)
 //! ```
 //!
-//! so Bᵀ B⊥ = 0 for all q and the system is already in the form of spec §1 with M = P = n
+//! so Bᵀ B⊥ = 0 for all q and the system is already in the form of docs/method.md §1 with M = P = n
 //! (B⊥ depends on the state through M(q)). M(q), C(q,q̇)q̇ and g(q) come from the
 //! recursive Newton–Euler algorithm for a planar serial chain, allocation-free.
 //!
@@ -343,7 +343,7 @@ impl<T: Scalar, const N: usize, const S: usize> FlexibleArm<T, N, S> {
 
 impl<T: Scalar> FlexibleArm2<T> {
     /// A two-link arm of equal uniform links: 1 kg, 0.5 m, joint stiffness 100 N·m/rad,
-    /// rotor inertia 0.05 kg·m² (the FJR of spec §4 has k = 100, J = 0.02), g = 9.81.
+    /// rotor inertia 0.05 kg·m² (the FJR of docs/method.md §4 has k = 100, J = 0.02), g = 9.81.
     pub fn default_two_link() -> Self {
         let link = ArmLink::uniform(lit(1.0), lit(0.5), lit(100.0), lit(0.05));
         FlexibleArm {

@@ -1,4 +1,4 @@
-//! The one-link flexible-joint robot (FJR), spec §4 equations \[28\]–\[29\]:
+//! The one-link flexible-joint robot (FJR), docs/method.md §4 equations \[28\]–\[29\]:
 //!
 //! ```text
 //! m q̈ + g sin q + k (q − θ) = w_u        (link, unmatched disturbance)
@@ -158,7 +158,7 @@ impl<T: Scalar> FlexibleJointRobot<T> {
     }
 }
 
-/// The paper's actuator (spec §8): voltage v = τ/(k_m g_r) with k_m = 0.119 N·m/A and
+/// The paper's actuator (docs/method.md §8): voltage v = τ/(k_m g_r) with k_m = 0.119 N·m/A and
 /// g_r = 100, so v = τ/11.9, and a 10 V limit, reported but not enforced.
 pub fn paper_actuator<T: Scalar>() -> Actuator<T> {
     motor_actuator(lit(0.119), lit(100.0), Some(lit(10.0)), false)

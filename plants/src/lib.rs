@@ -4,7 +4,7 @@
 //! disturbance channels. Shipped:
 //!
 //! * [`flexible_joint::FlexibleJointRobot`] — the one-link flexible-joint robot of the
-//!   paper's application (spec §4, \[28\]–\[29\]).
+//!   paper's application (docs/method.md §4, \[28\]–\[29\]).
 //! * [`cart_pole::CartPole`] — the cart–pole, declared by its physical channels (force
 //!   on the cart, torque on the pole) and split by [`ismh::SplitChannels`].
 //! * [`flexible_arm::FlexibleArm`] — Spong's n-link flexible-joint arm (n motor torques);

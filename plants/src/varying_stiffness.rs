@@ -1,5 +1,5 @@
-//! The one-link flexible-joint robot of spec §4 with a periodically varying joint
-//! stiffness — explicitly time-varying data for the ∂V/∂t term of spec §3:
+//! The one-link flexible-joint robot of docs/method.md §4 with a periodically varying joint
+//! stiffness — explicitly time-varying data for the ∂V/∂t term of docs/method.md §3:
 //!
 //! ```text
 //! m q̈ + g sin q + k(t) (q − θ) = w_u,      J θ̈ − k(t) (q − θ) = τ + w_m
@@ -37,7 +37,7 @@ pub struct VaryingStiffnessParameters<T> {
 }
 
 impl<T: Scalar> VaryingStiffnessParameters<T> {
-    /// The paper's FJR constants (spec §4) with a 20 % stiffness variation at 2 rad/s.
+    /// The paper's FJR constants (docs/method.md §4) with a 20 % stiffness variation at 2 rad/s.
     pub fn paper_with_variation() -> Self {
         Self::from_fjr(FjrParameters::paper(), lit(0.2), lit(2.0))
     }

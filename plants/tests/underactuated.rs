@@ -185,7 +185,7 @@ fn varying_stiffness_power_balance_includes_the_explicit_time_term() {
             "{rate} vs {power}"
         );
     }
-    // With a = 0 the plant is the constant-stiffness FJR of spec §4.
+    // With a = 0 the plant is the constant-stiffness FJR of docs/method.md §4.
     let fjr = ismh_plants::FlexibleJointRobot::paper();
     let flat = FlexibleJointVaryingStiffness::new(VaryingStiffnessParameters::from_fjr(
         fjr.params, 0.0, 2.0,

@@ -13,7 +13,7 @@ use serde_json::{Map, Value};
 
 use crate::registry::{DynPlant, RunSetup, SignalPlugin};
 
-/// How the figures of merit are named (spec §9 names for the FJR: `x1`…, `voltage`,
+/// How the figures of merit are named (docs/method.md §9 names for the FJR: `x1`…, `voltage`,
 /// `v`, 10 V).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MetricNaming {
@@ -55,7 +55,7 @@ fn limit_label(limit: f64) -> String {
     }
 }
 
-/// The figures of merit of spec §9 as a JSON object with their standard names:
+/// The figures of merit of docs/method.md §9 as a JSON object with their standard names:
 /// `rms_x1, max_abs_x1, …, iae_x1, ise_x1, …, peak_voltage, energy_v2, time_over_10v,
 /// tv_voltage_per_s, sup_abs_s, rms_s, l2_gain, rhs_evals, steps_accepted,
 /// steps_rejected` (error, command and limit names from `naming`).

@@ -30,7 +30,7 @@ use serde::Serialize;
 pub use inventory;
 pub use serde_json;
 
-/// State, input and unmatched-disturbance dimensions (N, M, P) of spec §1.
+/// State, input and unmatched-disturbance dimensions (N, M, P) of docs/method.md §1.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct Dims {
     /// N: plant states.
@@ -144,7 +144,7 @@ pub struct RunSetup<'a> {
 /// sample with its simulated time, then told the run's end.
 pub type RunObserver = Box<dyn Observer<dyn SampleRow> + Send>;
 
-/// Disturbance bounds W_m, W_u (spec §1), for gain conditions.
+/// Disturbance bounds W_m, W_u (docs/method.md §1), for gain conditions.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct DisturbanceBounds {
     /// ‖w_m‖∞ bound.

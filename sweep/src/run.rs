@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
+use ismh::Observer;
+use ismh_output::progress::ProgressObserver;
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::Map;
@@ -184,7 +186,13 @@ pub fn run_sweep(plan: &SweepPlan, options: &SweepOptions) -> Result<SweepOutcom
         .unwrap_or_else(rayon::current_num_threads)
         .max(1);
     let progress = Mutex::new(Progress::start(out, planned, pending, threads));
-    let bar = progress_bar(pending, options.quiet);
+    // What watches the sweep: a progress bar on a terminal (ismh's one observer trait,
+    // as for a single run), told each appended record.
+    let observer = Mutex::new(ProgressObserver::sweep(options.quiet));
+    if let Ok(mut o) = observer.lock() {
+        Observer::<RunRecord>::observe_init(&mut *o, 0.0, pending as f64);
+    }
+    let appended_runs = std::sync::atomic::AtomicU64::new(0);
     let write_error: Mutex<Option<SweepError>> = Mutex::new(None);
     let stop = AtomicBool::new(false);
     let work = || {
@@ -211,7 +219,10 @@ pub fn run_sweep(plan: &SweepPlan, options: &SweepOptions) -> Result<SweepOutcom
                     if let Ok(mut p) = progress.lock() {
                         p.ran_one();
                     }
-                    bar.inc(1);
+                    let n = appended_runs.fetch_add(1, Ordering::Relaxed) + 1;
+                    if let Ok(mut o) = observer.lock() {
+                        o.observe(n as f64, &record);
+                    }
                 }
                 Err(e) => {
                     stop.store(true, Ordering::Relaxed);
@@ -226,7 +237,9 @@ pub fn run_sweep(plan: &SweepPlan, options: &SweepOptions) -> Result<SweepOutcom
         Some(p) => p.install(work),
         None => work(),
     }
-    bar.finish_and_clear();
+    if let Ok(mut o) = observer.lock() {
+        Observer::<RunRecord>::observe_final(&mut *o);
+    }
     drop(appender);
     let mut progress = progress.into_inner().unwrap_or_else(|p| p.into_inner());
     if let Some(e) = write_error.into_inner().ok().flatten() {
@@ -247,18 +260,4 @@ pub fn run_sweep(plan: &SweepPlan, options: &SweepOptions) -> Result<SweepOutcom
         ran: progress.ran(),
         not_ok: lines.iter().filter(|l| l.record.status != "ok").count() as u64,
     })
-}
-
-fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
-    let (bar, _) = ismh_output::progress::progress_for("sweep", 0.0, 0.0, true);
-    bar.set_length(len);
-    if !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "sweep [{bar:40}] {pos}/{len} runs, {per_sec}, eta {eta}",
-        ) {
-            bar.set_style(style.progress_chars("=> "));
-        }
-        bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
-    }
-    bar
 }

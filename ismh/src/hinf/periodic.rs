@@ -1,5 +1,5 @@
 //! Storage functions with explicit time dependence, and an H∞ design for periodically
-//! time-varying linearisations — the ∂V/∂t term of the HJI residual (spec §3 \[19\]).
+//! time-varying linearisations — the ∂V/∂t term of the HJI residual (docs/method.md §3 \[19\]).
 //!
 //! ## The storage
 //!
@@ -132,7 +132,7 @@ impl<T: Scalar, const N: usize> HarmonicQuadraticStorage<T, N> {
     }
 
     /// min over `samples` phases in one period of λ_min(P(t)): positive when V is
-    /// positive definite and decrescent (spec §3) up to the sampling.
+    /// positive definite and decrescent (docs/method.md §3) up to the sampling.
     ///
     /// # Errors
     /// [`Error::Config`] when an eigenvalue iteration fails.

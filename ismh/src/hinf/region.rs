@@ -1,4 +1,4 @@
-//! The largest region on which the HJI inequality H ≤ 0 of spec §3 \[19\] holds: a
+//! The largest region on which the HJI inequality H ≤ 0 of docs/method.md §3 \[19\] holds: a
 //! bisection on the size of a box or ellipsoid around an operating point, each size
 //! checked by [`verify_hji`].
 //!

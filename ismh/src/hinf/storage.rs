@@ -1,4 +1,4 @@
-//! Nonlinear H∞ state feedback from a storage function, spec §3, equations \[16\]–\[21\].
+//! Nonlinear H∞ state feedback from a storage function, docs/method.md §3, equations \[16\]–\[21\].
 //!
 //! For the reduced (sliding-mode) system ẋ = f + B u0 + g1 w_u with performance output
 //! z = h1(x,t) + k12 u0 (‖z‖² = ‖h1‖² + ‖u0‖²), a storage function V(x,t), γ > 0 and a
@@ -20,7 +20,7 @@ use crate::error::{Error, Result};
 use crate::model::system::{AffineSystem, LinearSystem};
 use crate::scalar::Scalar;
 
-/// A storage function V(x, t) of spec §3: positive definite, decrescent, radially
+/// A storage function V(x, t) of docs/method.md §3: positive definite, decrescent, radially
 /// unbounded and locally Lipschitz.
 pub trait StorageFunction<T: Scalar, const N: usize> {
     /// V(x, t).

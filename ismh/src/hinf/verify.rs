@@ -1,4 +1,4 @@
-//! Numerical verification of the HJI inequality H(x, t) ≤ 0 of spec §3 \[19\] over a
+//! Numerical verification of the HJI inequality H(x, t) ≤ 0 of docs/method.md §3 \[19\] over a
 //! region of the state space and a time window.
 //!
 //! Two routes:
@@ -221,7 +221,7 @@ pub struct HjiReport<T: Scalar, const N: usize> {
     pub pass: bool,
 }
 
-/// Checks the HJI inequality H(x, t) ≤ 0 of spec §3 \[19\] on `region` × `time`
+/// Checks the HJI inequality H(x, t) ≤ 0 of docs/method.md §3 \[19\] on `region` × `time`
 /// (t0 ≤ t ≤ t1; pass (t0, t0) for time-invariant data) by Halton sampling followed by
 /// compass searches from the worst samples.
 ///
@@ -372,7 +372,7 @@ where
     })
 }
 
-/// The matrix M of H = xᵀMx for quadratic storage V = ½ xᵀPx and linear data (spec §3
+/// The matrix M of H = xᵀMx for quadratic storage V = ½ xᵀPx and linear data (docs/method.md §3
 /// \[19\] with f = Ax, constant B, g1, h1 = Cx, F(x) = xᵀFx):
 ///
 /// ```text

@@ -1,5 +1,5 @@
 //! Disturbance channels in any direction: the split of a physical disturbance input
-//! E(x,t) w into the two channels of spec §1.
+//! E(x,t) w into the two channels of docs/method.md §1.
 //!
 //! A plant is often known as
 //!
@@ -26,9 +26,9 @@
 //!   [`AffineSystem`] for the simulator: B⊥ = R itself and w_u = w (P = K), so the
 //!   physical w can be fed to the unmatched slot unchanged, while its matched part
 //!   L_m(x,t) w — which depends on the state — is added inside
-//!   [`AffineSystem::dynamics`]. In spec §1 terms the matched disturbance is then
+//!   [`AffineSystem::dynamics`]. In docs/method.md §1 terms the matched disturbance is then
 //!   w_m + L_m(x,t) w: use [`SplitChannels::matched_bound`] for the W_m of the gain
-//!   conditions of spec §2.
+//!   conditions of docs/method.md §2.
 //!
 //! # Example
 //! ```
@@ -134,7 +134,7 @@ impl<T: Scalar, const N: usize, const M: usize, const K: usize> ChannelSplit<T, 
     /// The split of E against B.
     ///
     /// # Errors
-    /// [`Error::Singular`] when BᵀB is singular (rank B < M, excluded by spec §1).
+    /// [`Error::Singular`] when BᵀB is singular (rank B < M, excluded by docs/method.md §1).
     pub fn new(b: &SMatrix<T, N, M>, e: &SMatrix<T, N, K>) -> Result<Self> {
         let inv = gram_inverse(b).ok_or_else(|| Error::Singular {
             what: "BᵀB (Gram matrix of the input matrix)".into(),
@@ -265,7 +265,7 @@ impl<T: Scalar, const N: usize, const M: usize, const K: usize> ChannelSplit<T, 
 /// A plant declared by its physical disturbance input: ẋ = f(x,t) + B(x,t) u + E(x,t) w,
 /// w ∈ Rᴷ, with no condition on E. [`SplitChannels`] makes it an [`AffineSystem`].
 ///
-/// A matched disturbance in the sense of spec §1 (one acting exactly like u) is not part
+/// A matched disturbance in the sense of docs/method.md §1 (one acting exactly like u) is not part
 /// of E; it keeps entering through B.
 pub trait PhysicalPlant<T: Scalar, const N: usize, const M: usize, const K: usize> {
     /// The drift f(x, t).
@@ -294,7 +294,7 @@ pub trait PhysicalPlant<T: Scalar, const N: usize, const M: usize, const K: usiz
 /// The unmatched slot carries the physical w; its matched part L_m(x,t) w is applied
 /// through B. Bᵀ B⊥ = 0 holds at every (x, t); B⊥ has full column rank exactly when no
 /// combination of E's columns lies in range B (a purely matched input belongs in w_m).
-/// If BᵀB is singular at some (x, t) (rank B < M, excluded by spec §1) the split is NaN
+/// If BᵀB is singular at some (x, t) (rank B < M, excluded by docs/method.md §1) the split is NaN
 /// there, so a simulation stops with a non-finite-state error instead of panicking.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(transparent)]
@@ -338,7 +338,7 @@ impl<S> SplitChannels<S> {
         })
     }
 
-    /// The bound on the total matched disturbance of spec §1 at (x, t),
+    /// The bound on the total matched disturbance of docs/method.md §1 at (x, t),
     /// W_m + ‖L_m(x,t)‖∞ W, for ‖w_m‖∞ ≤ W_m (the disturbance entering through B) and
     /// ‖w‖∞ ≤ W (the physical one). Pass it as the matched bound of
     /// [`IntegralSlidingSurface::gain_bounds`](crate::IntegralSlidingSurface::gain_bounds)
@@ -540,7 +540,7 @@ mod tests {
             Vector2::new(1.0, 0.0)
         );
         assert_eq!(crate::model::system::channel_coupling(&sys, &x, 0.0), 0.0);
-        // In spec §1 form: f + B(u + w_m + L_m w) + B⊥ w with L_m = 1.
+        // In docs/method.md §1 form: f + B(u + w_m + L_m w) + B⊥ w with L_m = 1.
         let split: ChannelSplit<f64, 2, 1, 1> = sys.split(&x, 0.0).unwrap();
         let spec_form = sys.drift(&x, 0.0)
             + sys.input_matrix(&x, 0.0) * (u + wm + split.matched_map * w)

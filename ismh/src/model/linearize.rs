@@ -1,7 +1,7 @@
 //! Linearisation of a control-affine system about an operating point, for the Riccati
 //! design of [`crate::hinf::riccati`].
 //!
-//! About (x*, u*, t) the system of spec §1 is approximated by
+//! About (x*, u*, t) the system of docs/method.md §1 is approximated by
 //!
 //! ```text
 //! δẋ = A δx + B δu + B⊥ w_u,   A = ∂/∂x [f(x,t) + B(x,t) u] at (x*, u*),  B = B(x*,t),  B⊥ = B⊥(x*,t)

@@ -1,4 +1,4 @@
-//! The system class of spec §1, equations \[6\]–\[7\]:
+//! The system class of docs/method.md §1, equations \[6\]–\[7\]:
 //!
 //! ```text
 //! ẋ = f(x,t) + B(x,t) u + B(x,t) w_m + B⊥(x,t) w_u
@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::scalar::Scalar;
 
-/// A control-affine system with matched and unmatched disturbance channels (spec §1).
+/// A control-affine system with matched and unmatched disturbance channels (docs/method.md §1).
 ///
 /// Implement the three maps; [`AffineSystem::dynamics`] assembles the right-hand side.
 ///
@@ -67,7 +67,7 @@ pub trait AffineSystem<T: Scalar, const N: usize, const M: usize, const P: usize
 }
 
 /// Largest |Bᵀ B⊥| entry relative to ‖B‖‖B⊥‖ at (x, t): zero when the channels are
-/// orthogonal as spec §1 requires. Useful to check a new plant.
+/// orthogonal as docs/method.md §1 requires. Useful to check a new plant.
 pub fn channel_coupling<T, S, const N: usize, const M: usize, const P: usize>(
     system: &S,
     x: &SVector<T, N>,

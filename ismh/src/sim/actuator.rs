@@ -1,5 +1,5 @@
 //! The actuator between controller and plant: converts the plant input into the
-//! command the hardware sees (the FJR voltage v = τ/(k_m g_r), spec §8) and optionally
+//! command the hardware sees (the FJR voltage v = τ/(k_m g_r), docs/method.md §8) and optionally
 //! saturates it.
 
 use nalgebra::SVector;

@@ -2,7 +2,7 @@
 //!
 //! A controller reads the plant state and returns the plant input together with the
 //! quantities the theory talks about (tracking error, sliding variable s, the nominal
-//! part u0 and the switching part u1), so that every figure of merit of spec §9 can be
+//! part u0 and the switching part u1), so that every figure of merit of docs/method.md §9 can be
 //! computed without knowing the controller.
 //!
 //! Settings apart from run state (the System/Context split of Drake's systems framework):
@@ -21,7 +21,7 @@ use crate::sim::state::OdeState;
 /// The disturbances at time t, as the simulator applies them to the plant.
 ///
 /// A realisable controller ignores this. Controllers with an *oracle* option (e.g. exact
-/// derivatives of a backstepping reference, spec §4) may read it; they must say so in
+/// derivatives of a backstepping reference, docs/method.md §4) may read it; they must say so in
 /// their documentation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Exogenous<T: Scalar, const M: usize, const P: usize> {

@@ -1,4 +1,4 @@
-//! Figures of merit of spec §9, accumulated at every integration step.
+//! Figures of merit of docs/method.md §9, accumulated at every integration step.
 //!
 //! Integrals use the trapezoidal rule between consecutive accepted steps, so they are as
 //! fine as the integration itself, not an output grid.
@@ -22,7 +22,7 @@ pub struct ErrorMetrics {
     pub ise: f64,
 }
 
-/// The figures of merit of one run (spec §9).
+/// The figures of merit of one run (docs/method.md §9).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// Length T of the run.

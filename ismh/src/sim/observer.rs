@@ -88,6 +88,25 @@ impl<S: ?Sized, O: Observer<S> + ?Sized> Observer<S> for Box<O> {
     }
 }
 
+/// An observer that may be absent (a progress bar off a terminal): `None` watches nothing.
+impl<S: ?Sized, O: Observer<S>> Observer<S> for Option<O> {
+    fn observe_init(&mut self, start: f64, end: f64) {
+        if let Some(o) = self {
+            o.observe_init(start, end);
+        }
+    }
+    fn observe(&mut self, position: f64, output: &S) {
+        if let Some(o) = self {
+            o.observe(position, output);
+        }
+    }
+    fn observe_final(&mut self) {
+        if let Some(o) = self {
+            o.observe_final();
+        }
+    }
+}
+
 /// Two observers, called in order.
 impl<S: ?Sized, A: Observer<S>, B: Observer<S>> Observer<S> for (A, B) {
     fn observe_init(&mut self, start: f64, end: f64) {

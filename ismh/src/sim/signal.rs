@@ -21,7 +21,7 @@ pub trait Signal<T: Scalar> {
     fn value(&self, t: T) -> T;
     /// ẇ(t) (zero between the jumps of a discontinuous signal).
     fn derivative(&self, t: T) -> T;
-    /// A bound on |w(t)| over all t (the W of spec §1).
+    /// A bound on |w(t)| over all t (the W of docs/method.md §1).
     fn bound(&self) -> T;
     /// Checks every parameter is usable; `what` names the signal in messages.
     ///
@@ -307,7 +307,7 @@ impl<T: Scalar> Reference<T> for SumOfSines<T> {
 }
 
 /// Square wave with MATLAB's `square` phase: +a while (ω t + φ) mod 2π < π, −a after
-/// (spec §8: the paper's w_m has amplitude 1 at ω = 1 rad/s).
+/// (docs/method.md §8: the paper's w_m has amplitude 1 at ω = 1 rad/s).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound(
     deserialize = "T: Scalar + Deserialize<'de>",

@@ -1,5 +1,5 @@
 //! The closed-loop simulator: plant + controller + disturbances + actuator, integrated
-//! by any [`Integrator`], with the figures of merit of spec §9 accumulated at every step.
+//! by any [`Integrator`], with the figures of merit of docs/method.md §9 accumulated at every step.
 //!
 //! Two controller modes:
 //! * [`ControllerMode::Continuous`] — the controller state (the ISM integral) is

@@ -1,7 +1,7 @@
 //! States that an [`Integrator`](crate::sim::integrator::Integrator) can advance.
 //!
 //! A closed loop integrates the plant state together with the controller state (the
-//! integral of the sliding surface, spec §2). Const-generic dimensions cannot be added on
+//! integral of the sliding surface, docs/method.md §2). Const-generic dimensions cannot be added on
 //! stable Rust, so instead of one `SVector<T, N + K>` the framework integrates any
 //! [`OdeState`]: a fixed-size vector, or an [`Augmented`] pair of two of them. Both live on
 //! the stack and are `Copy`, so integration allocates nothing.

@@ -1,4 +1,4 @@
-//! The integral sliding surface of spec §2, equations \[9\]–\[15\].
+//! The integral sliding surface of docs/method.md §2, equations \[9\]–\[15\].
 //!
 //! ```text
 //! s(t) = D [ x(t) − x(t0) − ∫_{t0}^{t} ( f(x,τ) + B(x,τ) u0(τ) ) dτ ],   s(t0) = 0
@@ -40,7 +40,7 @@ pub trait SlidingSurface<T: Scalar, const N: usize, const M: usize> {
     where
         S: AffineSystem<T, N, M, P>;
 
-    /// The direction the switching law acts on, ξ = (DB)ᵀ s (spec §2, erratum E1).
+    /// The direction the switching law acts on, ξ = (DB)ᵀ s (docs/method.md §2, erratum E1).
     fn switching_direction<S, const P: usize>(
         &self,
         system: &S,
@@ -124,7 +124,7 @@ impl<T: Scalar, const N: usize, const M: usize> IntegralSlidingSurface<T, N, M> 
         Ok(projector * system.unmatched_matrix(x, t))
     }
 
-    /// The equivalent control u1eq = −w_m − (DB)⁻¹ D B⊥ w_u (spec §2).
+    /// The equivalent control u1eq = −w_m − (DB)⁻¹ D B⊥ w_u (docs/method.md §2).
     ///
     /// # Errors
     /// [`Error::Singular`] when DB is singular.
@@ -143,7 +143,7 @@ impl<T: Scalar, const N: usize, const M: usize> IntegralSlidingSurface<T, N, M> 
         Ok(-w_m - inv * self.d * system.unmatched_matrix(x, t) * w_u)
     }
 
-    /// The ISM gain bounds at (x, t) for disturbance bounds W_m, W_u (spec §2).
+    /// The ISM gain bounds at (x, t) for disturbance bounds W_m, W_u (docs/method.md §2).
     ///
     /// # Errors
     /// [`Error::Singular`] when DB is singular.
@@ -175,7 +175,7 @@ impl<T: Scalar, const N: usize, const M: usize> IntegralSlidingSurface<T, N, M> 
     }
 }
 
-/// Lower bounds a switching gain Γ must exceed (spec §2).
+/// Lower bounds a switching gain Γ must exceed (docs/method.md §2).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GainBounds<T> {
     /// W_m + ‖(DB)⁻¹ D B⊥‖∞ W_u: from V̇ ≤ −‖ξ‖₁(Γ − W_m − ‖(DB)⁻¹DB⊥‖∞ W_u).

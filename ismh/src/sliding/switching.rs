@@ -1,4 +1,4 @@
-//! Switching laws u1 = −Γ φ(ξ) of spec §2, acting on ξ = (DB)ᵀ s.
+//! Switching laws u1 = −Γ φ(ξ) of docs/method.md §2, acting on ξ = (DB)ᵀ s.
 //!
 //! The corrected law (erratum E1) is u1 = −Γ sgn((DB)ᵀ s), componentwise. The paper's
 //! printed law \[10\], u1 = −Γ sgn(s), is available only as
@@ -24,7 +24,7 @@ use crate::scalar::{sgn, Scalar};
     bound(deserialize = "T: Deserialize<'de>")
 )]
 pub enum SwitchingFunction<T> {
-    /// φ(ξ) = sgn(ξ) componentwise: the corrected law of spec §2.
+    /// φ(ξ) = sgn(ξ) componentwise: the corrected law of docs/method.md §2.
     Sign,
     /// φ(ξ) = ξ/‖ξ‖ (0 at ξ = 0): the unit-vector law of Cao–Xu \[61\].
     UnitVector,
@@ -67,7 +67,7 @@ impl<T> From<SwitchingFunctionFile<T>> for SwitchingFunction<T> {
     }
 }
 
-/// u1 = −Γ φ(ξ) with a diagonal gain Γ (spec §2).
+/// u1 = −Γ φ(ξ) with a diagonal gain Γ (docs/method.md §2).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SwitchingLaw<T: Scalar, const M: usize> {
     /// The diagonal of Γ (all entries > 0).
@@ -113,7 +113,7 @@ impl<T: Scalar, const M: usize> SwitchingLaw<T, M> {
         Ok(SwitchingLaw { gain, function })
     }
 
-    /// The smallest entry of Γ, the one the gain condition of spec §2 is about.
+    /// The smallest entry of Γ, the one the gain condition of docs/method.md §2 is about.
     pub fn min_gain(&self) -> T {
         self.gain.min()
     }

@@ -111,7 +111,7 @@ plugin! {
     }
 }
 
-/// The names of the FJR figures of merit (spec §9): errors x1…x4, command `voltage`
+/// The names of the FJR figures of merit (docs/method.md §9): errors x1…x4, command `voltage`
 /// (symbol `v`, unit V) with the 10 V limit.
 pub fn fjr_naming() -> MetricNaming {
     let s = |v: &str| v.to_string();
