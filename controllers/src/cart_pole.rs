@@ -183,7 +183,7 @@ impl IsmhCartPoleParams {
             Condition {
                 id: "gain_exact_upright".into(),
                 statement: format!(
-                    "Γ > W_d + (|L_m| + |(DB)⁻¹DB⊥|)·W_τ at θ = 0 (spec §2; the pole torque's \
+                    "Γ > W_d + (|L_m| + |(DB)⁻¹DB⊥|)·W_τ at θ = 0 (docs/method.md §2; the pole torque's \
                      matched part L_m = {:.4})",
                     split.matched_map[(0, 0)]
                 ),

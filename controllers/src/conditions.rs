@@ -30,7 +30,7 @@ pub(crate) fn ism_conditions<T: Scalar>(
     let s = IntegralSlidingSurface::new(d);
     let bounds = s.gain_bounds(system, &SVector::zeros(), T::zero(), w_m, w_u)?;
     let (sym, exact_ref) = match form {
-        PaperForm::Ism11 => ("Γ", "spec §2"),
+        PaperForm::Ism11 => ("Γ", "docs/method.md §2"),
         PaperForm::CaoXu63 => ("ρ", "[63] with ΔB_m = 0"),
     };
     let mut out = vec![Condition {

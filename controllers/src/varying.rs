@@ -507,7 +507,7 @@ impl IsmhFjrVaryingParams {
             surface.gain_bounds(&backstepping.error_system, &Vector4::zeros(), 0.0, w_m, w_u)?;
         Ok(vec![Condition {
             id: "gain_exact".into(),
-            statement: "Γ > W_m + ‖(DB)⁻¹DB⊥‖∞·W_u (spec §2; D B⊥ = 0 here)".into(),
+            statement: "Γ > W_m + ‖(DB)⁻¹DB⊥‖∞·W_u (docs/method.md §2; D B⊥ = 0 here)".into(),
             required: bounds.exact,
             actual: self.switching_gain,
         }])

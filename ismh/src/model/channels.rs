@@ -139,7 +139,7 @@ impl<T: Scalar, const N: usize, const M: usize, const K: usize> ChannelSplit<T, 
         let inv = gram_inverse(b).ok_or_else(|| Error::Singular {
             what: "BᵀB (Gram matrix of the input matrix)".into(),
             t: 0.0,
-            hint: "the input matrix must have full column rank M (spec §1): remove dependent \
+            hint: "the input matrix must have full column rank M (docs/method.md §1): remove dependent \
                    inputs or check the plant's B(x,t)"
                 .into(),
         })?;
@@ -197,7 +197,7 @@ impl<T: Scalar, const N: usize, const M: usize, const K: usize> ChannelSplit<T, 
                 return Err(Error::Singular {
                     what: "the input matrix B".into(),
                     t: 0.0,
-                    hint: "B must have full column rank M (spec §1)".into(),
+                    hint: "B must have full column rank M (docs/method.md §1)".into(),
                 });
             }
             qb.set_column(j, &(v / norm));
