@@ -45,7 +45,10 @@ fn leaving_the_state_bound_stops_the_run_and_keeps_the_part_before() {
 #[test]
 fn divergence_names_the_time_and_the_state() {
     // RK4 at h = 5e-3 is far outside the stability region of the −6.3·10³ s⁻¹ rotor pole.
-    let s = variant(&[("integrator.step", toml::Value::Float(5e-3))]);
+    let s = variant(&[
+        ("integrator.step", toml::Value::Float(5e-3)),
+        ("simulation.output_interval", toml::Value::Float(5e-3)),
+    ]);
     let run = s.run(None).unwrap();
     let text = run.failure.as_ref().expect("diverges").to_string();
     assert!(

@@ -168,6 +168,9 @@ fn failed_and_invalid_runs_are_recorded_and_the_sweep_goes_on() {
             "plant.J=-0.02,0.02",
             "--set",
             "integrator.step=1e-4,0.02",
+            // A step longer than the output interval is refused, so record at 0.02 s.
+            "--set",
+            "simulation.output_interval=0.02",
         ])
         .arg("--out")
         .arg(&out)

@@ -179,7 +179,9 @@ impl<const N: usize, const S: usize> IsmhArmParams<N, S> {
             .map_err(|e| Error::Config(format!("arm surface: {e}")))?;
         Ok(vec![Condition {
             id: "gain_exact".into(),
-            statement: "Γ > W_m + ‖(DB)⁻¹DB⊥‖∞·W_u on every motor (docs/method.md §2; D B⊥ = 0 here)".into(),
+            statement:
+                "Γ > W_m + ‖(DB)⁻¹DB⊥‖∞·W_u on every motor (docs/method.md §2; D B⊥ = 0 here)"
+                    .into(),
             required: bounds.exact,
             actual: self.switching_gain,
         }])

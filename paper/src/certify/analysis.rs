@@ -439,7 +439,9 @@ mod tests {
             assert!(h.point.hji_eigenvalues.iter().all(|v| *v <= -0.44));
             // The true gain (§6.7) is below the certified γ and unchanged by u0 (E8).
             assert!(h.closed_form_gain < exact);
-            assert!(h.e8.unchanged_exact && h.e8.exact[0] == h.e8.exact[1]);
+            // Equal in exact arithmetic; the two norms are of different closed loops.
+            let [on, off] = h.e8.exact;
+            assert!(h.e8.unchanged_exact && (on - off).abs() <= 1e-12 * off);
             assert!(h.empirical.is_empty());
         }
     }
