@@ -63,10 +63,10 @@ pub fn eigenvalues(m: &DMatrix<f64>, what: &str) -> Result<Vec<Complex<f64>>, Ei
         1 => return Ok(vec![Complex::new(m[(0, 0)], 0.0)]),
         _ => {}
     }
-    let mut balanced = m.clone();
-    nalgebra::linalg::balancing::balance_parlett_reinsch(&mut balanced);
-    if let Some(ev) = hessenberg_qr(balanced) {
-        return Ok(ev);
+    if let Some(balanced) = balanced(m) {
+        if let Some(ev) = hessenberg_qr(balanced) {
+            return Ok(ev);
+        }
     }
     if let Some(ev) = hessenberg_qr(m.clone()) {
         return Ok(ev);
@@ -74,6 +74,60 @@ pub fn eigenvalues(m: &DMatrix<f64>, what: &str) -> Result<Vec<Complex<f64>>, Ei
     nalgebra::Schur::try_new(m.clone(), f64::EPSILON, 100_000)
         .map(|s| s.complex_eigenvalues().iter().copied().collect())
         .ok_or_else(fail)
+}
+
+/// `m` balanced by Parlett and Reinsch's diagonal similarity (powers of two, so exact),
+/// in at most 100 sweeps; `None` when the row and column norms leave the range of f64
+/// (the iteration would not end: nalgebra's own balancing loops forever on such input).
+pub(crate) fn balanced(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    const RADIX: f64 = 2.0;
+    let n = m.nrows();
+    let mut b = m.clone();
+    for _ in 0..100 {
+        let mut converged = true;
+        for i in 0..n {
+            let mut c = 0.0;
+            let mut r = 0.0;
+            for j in (0..n).filter(|&j| j != i) {
+                c += b[(j, i)].abs();
+                r += b[(i, j)].abs();
+            }
+            if !(c.is_finite() && r.is_finite()) {
+                return None;
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            // EISPACK's balanc: the column scales by f and the row by 1/f, so the two
+            // balance when c·f² ≈ r.
+            let mut f = 1.0;
+            let mut scaled = c;
+            let mut guard = 0;
+            while scaled < r / RADIX && guard < 1100 {
+                f *= RADIX;
+                scaled *= RADIX * RADIX;
+                guard += 1;
+            }
+            while scaled >= r * RADIX && guard < 2200 {
+                f /= RADIX;
+                scaled /= RADIX * RADIX;
+                guard += 1;
+            }
+            let total = c + r;
+            let (c_new, r_new) = (c * f, r / f);
+            if (c_new + r_new) < 0.95 * total && f.is_finite() && f > 0.0 {
+                converged = false;
+                for j in 0..n {
+                    b[(i, j)] /= f;
+                    b[(j, i)] *= f;
+                }
+            }
+        }
+        if converged {
+            return b.iter().all(|v| v.is_finite()).then_some(b);
+        }
+    }
+    b.iter().all(|v| v.is_finite()).then_some(b)
 }
 
 /// The condition number of a simple eigenvalue λ of `m`, ‖x‖‖y‖/|yᴴx| for its right
@@ -419,6 +473,23 @@ fn standard_2x2(a: f64, b: f64, c: f64, d: f64) -> (Complex<f64>, Complex<f64>) 
 
 #[cfg(test)]
 mod tests {
+    /// Entries across the whole range of f64 (a hostile scenario's design): the answer
+    /// comes back, where nalgebra's Parlett–Reinsch balancing never returns.
+    #[test]
+    fn extreme_entries_end_with_an_answer() {
+        let m = DMatrix::from_row_slice(
+            3,
+            3,
+            &[1e308, 1e-300, 0.0, 5e-324, 1.0, 1e300, 0.0, 1e-308, -1e308],
+        );
+        let _ = eigenvalues(&m, "extreme");
+        let b = balanced(&DMatrix::from_row_slice(2, 2, &[1.0, 1e-6, 1e6, 1.0])).expect("balances");
+        // Balanced: with power-of-two scalings the off-diagonal entries of this matrix
+        // (10⁻⁶ and 10⁶) end within a factor 4 of each other.
+        let ratio = b[(0, 1)].abs() / b[(1, 0)].abs();
+        assert!((0.25..=4.0).contains(&ratio), "{ratio}");
+    }
+
     use super::*;
 
     fn sorted(mut v: Vec<Complex<f64>>) -> Vec<Complex<f64>> {

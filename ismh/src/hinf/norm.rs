@@ -287,10 +287,7 @@ impl StateSpace {
     /// # Errors
     /// [`NormError::Eigen`].
     pub fn poles_with_error_bounds(&self) -> Result<Vec<(Complex<f64>, f64)>> {
-        let mut balanced = self.a.clone();
-        if balanced.nrows() > 1 {
-            nalgebra::linalg::balancing::balance_parlett_reinsch(&mut balanced);
-        }
+        let balanced = crate::hinf::eigen::balanced(&self.a).unwrap_or_else(|| self.a.clone());
         Ok(self
             .poles()?
             .into_iter()
@@ -514,8 +511,8 @@ impl StateSpace {
     /// The eigenvalues of H(γ) that may lie on the imaginary axis — |Re λ| within the
     /// eigenvalue's error estimate (module docs) — as frequencies with that error.
     fn crossing_candidates(&self, gamma: f64) -> Result<Vec<Crossing>> {
-        let mut h = self.hamiltonian(gamma)?;
-        nalgebra::linalg::balancing::balance_parlett_reinsch(&mut h);
+        let h = self.hamiltonian(gamma)?;
+        let h = crate::hinf::eigen::balanced(&h).unwrap_or(h);
         let scale = h.norm().max(f64::MIN_POSITIVE);
         let backward = eigen::backward_error(&h);
         let mut out = Vec::new();
