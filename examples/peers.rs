@@ -736,6 +736,8 @@ fn python_available() -> Result<(), String> {
     }
 }
 
+// Long on purpose: one script-like comparison (run Python, parse it, time ours, print),
+// read top to bottom as the section of BENCHMARKS.md it produces.
 fn section_python(args: &Args) -> Result<Value, Error> {
     println!("\n== Python reference (scripts/fjr_reference.py)");
     if let Err(why) = python_available() {

@@ -187,6 +187,8 @@ fn probe(text: &str, format: Format, run: bool, tally: &mut Tally, what: &str) {
     }
 }
 
+/// Long on purpose: the corpus is one table of mutations applied in turn; splitting it
+/// would only move the loop apart from what it mutates.
 #[test]
 fn every_mutation_of_every_shipped_scenario_is_refused_or_runs_and_check_agrees_with_run() {
     let mut tally = Tally::default();

@@ -252,6 +252,9 @@ impl FjrCertificate {
     /// # Errors
     /// Invalid `params` ([`IsmhFjrParams::validate`]), ρ not finite and > 0, or ε not
     /// finite.
+    ///
+    /// One function on purpose: it evaluates the certificate of docs/method.md §6.2–§6.5
+    /// in the order the section states it, each quantity named as there.
     pub fn evaluate(params: &IsmhFjrParams<f64>, rho: f64, epsilon: f64) -> Result<Self> {
         let c = Constants::of(params)?;
         require_rho(rho)?;

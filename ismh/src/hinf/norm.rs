@@ -226,6 +226,18 @@ pub struct StateSpace {
 }
 
 impl StateSpace {
+    /// The checks of [`StateSpace::new`] again, for a value built from its public fields:
+    /// every computation starts with them, so mismatched sizes are an error, never a panic.
+    fn checked(&self) -> Result<()> {
+        StateSpace::new(
+            self.a.clone(),
+            self.b.clone(),
+            self.c.clone(),
+            self.d.clone(),
+        )
+        .map(|_| ())
+    }
+
     /// Checks dimensions and finiteness.
     ///
     /// # Errors
@@ -274,6 +286,7 @@ impl StateSpace {
     /// # Errors
     /// [`NormError::NotHurwitz`] naming the first pole with Re λ ≥ 0.
     pub fn require_hurwitz(&self) -> Result<()> {
+        self.checked()?;
         match self.poles()?.into_iter().find(|p| p.re >= 0.0) {
             Some(p) => Err(NormError::NotHurwitz { re: p.re, im: p.im }.into()),
             None => Ok(()),
@@ -300,6 +313,7 @@ impl StateSpace {
     /// # Errors
     /// [`Error::Singular`] when jω is an eigenvalue of A.
     pub fn frequency_response(&self, omega: f64) -> Result<DMatrix<Complex<f64>>> {
+        self.checked()?;
         let n = self.a.nrows();
         let to_c = |m: &DMatrix<f64>| m.map(|v| Complex::new(v, 0.0));
         let mut shifted = -to_c(&self.a);
@@ -620,6 +634,20 @@ fn max_singular_value(m: DMatrix<Complex<f64>>) -> Option<f64> {
 
 #[cfg(test)]
 mod tests {
+    /// A value built from the public fields with sizes that do not fit is refused by
+    /// every computation (it used to panic inside the LU solve).
+    #[test]
+    fn mismatched_public_fields_are_an_error_not_a_panic() {
+        let sys = StateSpace {
+            a: DMatrix::from_element(2, 2, -1.0),
+            b: DMatrix::from_element(3, 1, 1.0),
+            c: DMatrix::from_element(1, 2, 1.0),
+            d: DMatrix::zeros(1, 1),
+        };
+        assert!(sys.gain_at(1.0).is_err());
+        assert!(sys.hinf_norm(1e-9).is_err());
+    }
+
     use super::*;
 
     fn m(rows: usize, cols: usize, v: &[f64]) -> DMatrix<f64> {

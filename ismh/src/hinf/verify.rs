@@ -233,6 +233,9 @@ pub struct HjiReport<T: Scalar, const N: usize> {
 /// bounds, an ellipsoid whose shape matrix is not positive definite, or t1 < t0;
 /// [`Error::NonFinite`] when H evaluates to NaN or ±∞ somewhere;
 /// [`Error::Config`] when the region holds no point with ‖x‖ above the threshold.
+///
+/// One function on purpose: the sampling, the local refinement and the verdict of
+/// docs/method.md §13.2 share their state and read as one procedure.
 pub fn verify_hji<T, S, G, V, Z, const N: usize, const M: usize, const P: usize>(
     system: &S,
     g1: &G,
