@@ -206,6 +206,8 @@ fn failed_and_invalid_runs_are_recorded_and_the_sweep_goes_on() {
                 "plant.J=-0.02,0.02",
                 "--set",
                 "integrator.step=1e-4,0.02",
+                "--set",
+                "simulation.output_interval=0.02",
                 "--shard",
                 &format!("{i}/2"),
                 "--out",
