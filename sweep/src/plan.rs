@@ -110,15 +110,24 @@ pub fn parse_set(arg: &str) -> Result<(String, Vec<f64>)> {
         };
         let (a, b, step) = (number(a, &what)?, number(b, &what)?, number(step, &what)?);
         if step <= 0.0 || b < a {
+            let r = ismh::error::readable;
             return Err(usage(format!(
-                "{what}: a range a:b:step needs a ≤ b and step > 0, got {a}:{b}:{step}"
+                "{what}: a range a:b:step needs a ≤ b and step > 0, got {}:{}:{}",
+                r(a),
+                r(b),
+                r(step)
             )));
         }
         // Counted in floating point first: (b − a)/step may exceed any integer.
         let count = ((b - a) / step + 1e-9).floor() + 1.0;
         if !count.is_finite() || count > MAX_GRID_VALUES as f64 {
+            let r = ismh::error::readable;
             return Err(usage(format!(
-                "{what}: the range {a}:{b}:{step} gives {count:.3e} values, more than {MAX_GRID_VALUES}; take a larger step"
+                "{what}: the range {}:{}:{} gives {count:.3e} values, more than \
+                 {MAX_GRID_VALUES}; take a larger step",
+                r(a),
+                r(b),
+                r(step)
             )));
         }
         (0..count as u64).map(|i| a + step * i as f64).collect()
