@@ -15,26 +15,14 @@
 //! are.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use ismh_suite::scenario::scenario::{Format, Scenario};
-use serde_json::Value;
 
-fn shipped() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| {
-            matches!(
-                p.extension().and_then(|e| e.to_str()),
-                Some("toml" | "json")
-            )
-        })
-        .collect();
-    files.sort();
-    files
-}
+#[path = "common/shipped.rs"]
+mod shipped;
+use serde_json::Value;
+use shipped::scenario_files;
 
 /// Every leaf of a document, as a path of keys and indices.
 fn leaves(v: &Value, path: &mut Vec<Value>, out: &mut Vec<Vec<Value>>) {
@@ -192,7 +180,7 @@ fn probe(text: &str, format: Format, run: bool, tally: &mut Tally, what: &str) {
 #[test]
 fn every_mutation_of_every_shipped_scenario_is_refused_or_runs_and_check_agrees_with_run() {
     let mut tally = Tally::default();
-    for file in shipped() {
+    for file in scenario_files() {
         let format = Format::of(&file).unwrap();
         let text = std::fs::read_to_string(&file).unwrap();
         let doc: Value = match format {

@@ -1,25 +1,13 @@
 //! Every shipped scenario loads, validates and runs; the TOML and JSON forms of one
 //! scenario give identical results.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use ismh_suite::scenario::scenario::Scenario;
 
-fn scenario_files() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| {
-            matches!(
-                p.extension().and_then(|e| e.to_str()),
-                Some("toml" | "json")
-            )
-        })
-        .collect();
-    files.sort();
-    files
-}
+#[path = "common/shipped.rs"]
+mod shipped;
+use shipped::scenario_files;
 
 /// Loads a file with its horizon cut to `end` (tests may shorten runs).
 fn shortened(path: &Path, end: f64) -> Scenario {
