@@ -206,8 +206,9 @@ fn every_mutation_of_every_shipped_scenario_is_refused_or_runs_and_check_agrees_
                 if let Some(t) = render(&mutated, format) {
                     probe(&t, format, false, &mut tally, &what);
                 }
-                // The run half, on a short horizon (every third mutation, to bound time).
-                if !touches_horizon && k % 3 == 0 {
+                // The run half, on a short horizon (mutations of the horizon itself are
+                // checked as they are, above).
+                if !touches_horizon {
                     if let Some(t) = render(&shortened(&mutated), format) {
                         probe(&t, format, true, &mut tally, &what);
                     }
