@@ -48,68 +48,60 @@ fn fjr_units() -> (Vec<String>, String) {
     (naming.error_units, naming.sliding_unit)
 }
 
-plugin! {
-    Controller "ismh_fjr" = IsmhFjrParams<f64>,
-    summary: "iSMH tracking controller for the FJR: ISM (corrected [10]) + nonlinear H-infinity [50]",
-    example: IsmhFjrParams::<f64>::paper_sim1(),
-    {
-        fn dims(&self) -> Dims {
-            FJR_DIMS
+/// A tracking controller of the FJR family: the plugin methods the two share, and the
+/// sliding-variable symbol each names.
+macro_rules! fjr_tracking_plugin {
+    ($name:literal = $ty:ty, $symbol:literal, summary: $summary:literal, example: $example:expr) => {
+        plugin! {
+            Controller $name = $ty,
+            summary: $summary,
+            example: $example,
+            {
+                fn dims(&self) -> Dims {
+                    FJR_DIMS
+                }
+                fn plant_family(&self) -> Option<&'static str> {
+                    Some("flexible_joint")
+                }
+                fn sliding_symbol(&self) -> &'static str {
+                    $symbol
+                }
+                fn validate(&self) -> Result<()> {
+                    ismh::Validate::validate(self)
+                }
+                fn needs_reference(&self) -> bool {
+                    true
+                }
+                fn units(&self) -> (Vec<String>, String) {
+                    fjr_units()
+                }
+                fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+                    <$ty>::conditions(self, bounds.matched, bounds.unmatched)
+                }
+                fn simulate(
+                    &self,
+                    plant: Box<dyn Any + Send>,
+                    setup: RunSetup<'_>,
+                ) -> Result<DynRun> {
+                    let controller = self.build(reference_for(&setup, $name)?)?;
+                    simulate_static(plant, controller, setup)
+                }
+            }
         }
-        fn plant_family(&self) -> Option<&'static str> {
-            Some("flexible_joint")
-        }
-        fn validate(&self) -> Result<()> {
-            ismh::Validate::validate(self)
-        }
-        fn needs_reference(&self) -> bool {
-            true
-        }
-        fn units(&self) -> (Vec<String>, String) {
-            fjr_units()
-        }
-        fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
-            IsmhFjrParams::conditions(self, bounds.matched, bounds.unmatched)
-        }
-        fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
-            let controller = self.build(reference_for(&setup, "ismh_fjr")?)?;
-            simulate_static(plant, controller, setup)
-        }
-    }
+    };
 }
 
-plugin! {
-    Controller "cao_xu_fjr" = CaoXuFjrParams<f64>,
+fjr_tracking_plugin!(
+    "ismh_fjr" = IsmhFjrParams<f64>, "s",
+    summary: "iSMH tracking controller for the FJR: ISM (corrected [10]) + nonlinear H-infinity [50]",
+    example: IsmhFjrParams::<f64>::paper_sim1()
+);
+
+fjr_tracking_plugin!(
+    "cao_xu_fjr" = CaoXuFjrParams<f64>, "σ",
     summary: "Cao-Xu comparison controller for the FJR [53], [56], [61]-[62]",
-    example: CaoXuFjrParams::<f64>::paper_sim1(),
-    {
-        fn dims(&self) -> Dims {
-            FJR_DIMS
-        }
-        fn plant_family(&self) -> Option<&'static str> {
-            Some("flexible_joint")
-        }
-        fn sliding_symbol(&self) -> &'static str {
-            "σ"
-        }
-        fn validate(&self) -> Result<()> {
-            ismh::Validate::validate(self)
-        }
-        fn needs_reference(&self) -> bool {
-            true
-        }
-        fn units(&self) -> (Vec<String>, String) {
-            fjr_units()
-        }
-        fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
-            CaoXuFjrParams::conditions(self, bounds.matched, bounds.unmatched)
-        }
-        fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
-            let controller = self.build(reference_for(&setup, "cao_xu_fjr")?)?;
-            simulate_static(plant, controller, setup)
-        }
-    }
-}
+    example: CaoXuFjrParams::<f64>::paper_sim1()
+);
 
 /// The names of the FJR figures of merit (docs/method.md §9): errors x1…x4, command `voltage`
 /// (symbol `v`, unit V) with the 10 V limit.
