@@ -16,7 +16,14 @@
 //!   the reference being the fifth-order Dormand–Prince formula with four fixed steps
 //!   per sample period in the same mode (a sampled loop converges to the sampled
 //!   system's solution, not to the continuous one). Dopri5 takes one step per sample
-//!   period at every tolerance.
+//!   period at every tolerance;
+//! * `fjr_sliding` — simulation 1 with iSMH at Γ = 1.5 above its gain bound
+//!   (`scenarios/sim1_ismh_gamma_above_bound.toml`), which slides from t = 0: plain
+//!   Dopri5 (`discontinuities = none`, it collapses and is bounded by a step limit), RK4
+//!   at several h, Dopri5 with Filippov sliding (docs/method.md §17; its evaluations
+//!   include the equivalent control's), and SciPy's `solve_ivp` RK45 on the same loop
+//!   (`scripts/fjr_reference.py --sliding`, bounded in wall time), all against Dopri5
+//!   with Filippov sliding at tolerance 1e-12.
 //!
 //! The plotting module draws linear axes, so the diagrams plot log10 values on linear
 //! axes, labelled "log10 …". Each point is one run; times are the best of a few runs.
@@ -28,7 +35,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use ismh::{integrate, ControllerMode, Integrator, StepStats};
+use ismh::{integrate, ControllerMode, Discontinuities, Integrator, SineReference, StepStats};
+use ismh_controllers::{IsmhFjr, IsmhFjrParams};
 use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
 use ismh_suite::output::plot::{write_figure, Figure, Panel, Trace};
 use nalgebra::Vector2;
@@ -136,37 +144,61 @@ fn oscillator() -> Result<Vec<Point>, Error> {
 
 // ------------------------------------------------------------------ FJR
 
-/// Final plant state and counts of one paper run.
+/// The iSMH controller of simulation 1 with the switching gain Γ.
+fn ismh_with_gain(gamma: f64) -> Result<IsmhFjr<f64, SineReference<f64>>, Error> {
+    let mut p = IsmhFjrParams::<f64>::paper_sim1();
+    p.switching_gain = gamma;
+    Ok(p.build(SineReference::paper())?)
+}
+
+/// Final plant state and counts of one paper run (the evaluations include those of the
+/// equivalent control in a Filippov run).
 fn fjr_run<I: Integrator<f64>>(
     integrator: I,
     mode: ControllerMode<f64>,
     horizon: f64,
+    gamma: Option<f64>,
+    discontinuities: Discontinuities,
 ) -> Result<([f64; 4], StepStats), Error> {
-    let run = common::simulator(common::ismh(), integrator, mode, horizon).run()?;
+    let controller = match gamma {
+        Some(g) => ismh_with_gain(g)?,
+        None => common::ismh(),
+    };
+    let mut sim = common::simulator(controller, integrator, mode, horizon);
+    sim.options.discontinuities = discontinuities;
+    let run = sim.run()?;
     let last = run.trajectory.last().ok_or("empty trajectory")?;
     let mut x = [0.0; 4];
     x.copy_from_slice(last.state.as_slice());
-    Ok((x, run.metrics.stats))
+    let mut stats = run.metrics.stats;
+    if let Some(sl) = &run.metrics.sliding {
+        stats.rhs_evals += sl.extra_evaluations;
+    }
+    Ok((x, stats))
 }
 
-/// One FJR problem: the controller mode, the horizon and the reference final state.
+/// One FJR problem: the controller mode, the horizon, the switching gain (the paper's
+/// when `None`) and the reference final state.
 struct FjrCase {
     mode: ControllerMode<f64>,
     horizon: f64,
+    gamma: Option<f64>,
     reference: [f64; 4],
 }
 
 impl FjrCase {
-    /// The problem, its reference computed with `integrator`.
+    /// The problem, its reference computed with `integrator` (brute force through the
+    /// discontinuities, as the fixed-step methods integrate).
     fn new<I: Integrator<f64>>(
         mode: ControllerMode<f64>,
         horizon: f64,
         integrator: I,
     ) -> Result<Self, Error> {
-        let (reference, _) = fjr_run(integrator, mode, horizon)?;
+        let (reference, _) = fjr_run(integrator, mode, horizon, None, Discontinuities::None)?;
         Ok(FjrCase {
             mode,
             horizon,
+            gamma: None,
             reference,
         })
     }
@@ -179,7 +211,26 @@ impl FjrCase {
         parameter: String,
         integrator: I,
     ) -> Result<Point, Error> {
-        let run = || fjr_run(integrator.clone(), self.mode, self.horizon);
+        self.point_with(method, parameter, integrator, Discontinuities::None)
+    }
+
+    /// [`FjrCase::point`] with a treatment of the discontinuities.
+    fn point_with<I: Integrator<f64> + Clone>(
+        &self,
+        method: &'static str,
+        parameter: String,
+        integrator: I,
+        discontinuities: Discontinuities,
+    ) -> Result<Point, Error> {
+        let run = || {
+            fjr_run(
+                integrator.clone(),
+                self.mode,
+                self.horizon,
+                self.gamma,
+                discontinuities,
+            )
+        };
         let (time, out) = best_time(2, run);
         let (x, stats) = out?;
         let error = (0..4).fold(0.0_f64, |m, i| m.max((x[i] - self.reference[i]).abs()));
@@ -217,6 +268,7 @@ fn fjr_continuous(horizon: f64, quick: bool) -> Result<Vec<Point>, Error> {
     // shrink its step at every switch of sgn(s); runs that exceed the step limit are
     // reported and left out.
     for tol in [1e-4, 1e-5, 1e-6, 1e-7, 1e-8] {
+        // Plain Dopri5, brute force through the switching (no discontinuity treatment).
         match case.point("dopri5", tol_label(tol), dopri5(tol)?) {
             Ok(p) => points.push(p),
             Err(e) => println!("  dopri5 tol={tol:e} continuous: {e} (left out)"),
@@ -243,9 +295,125 @@ fn fjr_sampled(horizon: f64) -> Result<Vec<Point>, Error> {
     Ok(points)
 }
 
+/// The switching gain of `scenarios/sim1_ismh_gamma_above_bound.toml`.
+const GAMMA_ABOVE_BOUND: f64 = 1.5;
+
+fn fjr_sliding(horizon: f64, quick: bool) -> Result<Vec<Point>, Error> {
+    let mode = ControllerMode::Continuous;
+    println!("fjr_sliding: reference Dopri5 with Filippov sliding, tol 1e-12, over {horizon} s …");
+    let (reference, _) = fjr_run(
+        dopri5(1e-12)?,
+        mode,
+        horizon,
+        Some(GAMMA_ABOVE_BOUND),
+        Discontinuities::Filippov,
+    )?;
+    let case = FjrCase {
+        mode,
+        horizon,
+        gamma: Some(GAMMA_ABOVE_BOUND),
+        reference,
+    };
+    let mut points = Vec::new();
+    let steps: &[f64] = if quick {
+        &[2e-4, 1e-4, 3e-5, 1e-5]
+    } else {
+        &[2e-4, 1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6, 1e-6]
+    };
+    for &h in steps {
+        points.push(case.point("rk4", step_label(h), Rk4::new(h)?)?);
+    }
+    for tol in [1e-4, 1e-6, 1e-8, 1e-10] {
+        points.push(case.point_with(
+            "dopri5_filippov",
+            tol_label(tol),
+            dopri5(tol)?,
+            Discontinuities::Filippov,
+        )?);
+    }
+    // Plain Dopri5 rejects its way down at every switch of sgn(ξ): bounded by a step
+    // limit, the runs that exceed it are reported and left out.
+    for tol in [1e-3, 1e-4, 1e-6] {
+        let limited = Dopri5::new(tol, tol)?.with_max_steps(200_000)?;
+        match case.point_with("dopri5", tol_label(tol), limited, Discontinuities::None) {
+            Ok(p) => points.push(p),
+            Err(e) => {
+                println!("  dopri5 tol={tol:e} without discontinuity treatment: {e} (left out)")
+            }
+        }
+    }
+    match scipy_sliding(horizon, &reference) {
+        Ok(p) => points.push(p),
+        Err(e) => println!("  scipy: {e} (left out)"),
+    }
+    Ok(points)
+}
+
+/// SciPy's `solve_ivp` RK45 on the same loop (sign law, Γ above its bound), bounded in
+/// wall time; a point only when it reaches the horizon.
+fn scipy_sliding(horizon: f64, reference: &[f64; 4]) -> Result<Point, Error> {
+    let limit = 120.0;
+    let out = std::process::Command::new("python3")
+        .args(["scripts/fjr_reference.py", "--skip-rk4", "--sliding"])
+        .args(["--ivp-horizon", &horizon.to_string()])
+        .args(["--rtol", "1e-6", "--atol", "1e-9", "--gamma"])
+        .arg(GAMMA_ABOVE_BOUND.to_string())
+        .args(["--wall-limit", &limit.to_string()])
+        .output()
+        .map_err(|e| format!("python3 not found ({e})"))?;
+    if !out.status.success() {
+        return Err(format!(
+            "python3 lacks numpy/scipy or failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        )
+        .into());
+    }
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout)?;
+    let r = &v["rk45"];
+    let reached = r["t_reached"].as_f64().unwrap_or(0.0);
+    let nfev = r["nfev"].as_u64().unwrap_or(0);
+    if reached < horizon {
+        return Err(format!(
+            "solve_ivp RK45 (rtol 1e-6, atol 1e-9) reached only t = {reached:.4} s of {horizon} \
+             in {limit} s of wall time, after {nfev} evaluations"
+        )
+        .into());
+    }
+    let x: Vec<f64> = r["final_state"]
+        .as_array()
+        .ok_or("no final state")?
+        .iter()
+        .filter_map(serde_json::Value::as_f64)
+        .collect();
+    let error = (0..4).fold(0.0_f64, |m, i| m.max((x[i] - reference[i]).abs()));
+    let stats = StepStats {
+        rhs_evals: nfev,
+        steps_accepted: r["steps_accepted"].as_u64().unwrap_or(0),
+        steps_rejected: r["steps_rejected"].as_u64().unwrap_or(0),
+    };
+    let seconds = r["seconds"].as_f64().unwrap_or(0.0);
+    Ok(Point::new(
+        "scipy_rk45",
+        tol_label(1e-6),
+        &stats,
+        Duration::from_secs_f64(seconds),
+        error,
+    ))
+}
+
 // ------------------------------------------------------------------ output
 
-const METHODS: [&str; 4] = ["euler", "rk4", "dp5_fixed", "dopri5"];
+const METHODS: [&str; 6] = [
+    "euler",
+    "rk4",
+    "dp5_fixed",
+    "dopri5",
+    "dopri5_filippov",
+    "scipy_rk45",
+];
 
 /// One method's curve: name, log10 evaluations, log10 seconds, log10 error.
 type Series<'a> = (&'a str, Vec<f64>, Vec<f64>, Vec<f64>);
@@ -353,6 +521,11 @@ fn main() -> Result<(), Error> {
     print_table("fjr_sampled", &sampled, &mut csv);
     let title = format!("Paper sim. 1, iSMH, controller sampled at 1e-4 s, {horizon} s");
     plot(dir, "fjr_sampled", &title, &sampled)?;
+
+    let sliding = fjr_sliding(horizon, quick)?;
+    print_table("fjr_sliding", &sliding, &mut csv);
+    let title = format!("Paper sim. 1, iSMH with Γ = 1.5 (sliding from t = 0), {horizon} s");
+    plot(dir, "fjr_sliding", &title, &sliding)?;
 
     let path = dir.join("work_precision.csv");
     std::fs::write(&path, csv)?;

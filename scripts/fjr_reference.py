@@ -14,7 +14,11 @@ NumPy RK4 loop and SciPy's `solve_ivp` (RK45) on the same closed loop (spec §4,
   the figures of merit accumulated like ismh/src/metrics.rs (trapezoid over every step
   of x1^2 from a controller evaluation at every step end): rms_x1 = sqrt(ISE/T);
 * `rk45`: the smooth law u1 = -Gamma tanh((DB)^T s / width) (so an adaptive step size
-  does not collapse), `solve_ivp(method="RK45", rtol, atol)`.
+  does not collapse), `solve_ivp(method="RK45", rtol, atol)`;
+* `rk45 --sliding`: the sign law itself with `--gamma` (e.g. 1.5, above its bound: the
+  loop slides from t = 0), as a Python user would integrate it; `solve_ivp` collapses on
+  the discontinuity, so the run stops after `--wall-limit` seconds and reports how far
+  it got (`t_reached`).
 
 Prints one JSON object: {"rk4": {...}, "rk45": {...}}, with wall-clock
 (`time.perf_counter`) and thread CPU (`time.thread_time`) seconds.
@@ -30,7 +34,8 @@ from scipy.integrate import solve_ivp
 
 M, K, J, G = 1.0001, 100.0, 0.02, 9.81
 K_PC, K_DC, K_PF, K_DF = 50.0, 5.0, 10.0, 1.0
-BETA4, BETA6, GAMMA = 5.0, 100.0, 0.05
+BETA4, BETA6 = 5.0, 100.0
+GAMMA = 0.05
 VOLTS_PER_NM = 1.0 / (0.119 * 100.0)
 TWO_PI = 2.0 * math.pi
 
@@ -138,6 +143,49 @@ def rk4_loop(horizon, step):
     }
 
 
+def set_gamma(gamma):
+    global GAMMA
+    GAMMA = gamma
+
+
+class WallLimit(Exception):
+    pass
+
+
+def rk45_sliding(horizon, rtol, atol, wall_limit):
+    """solve_ivp RK45 on the sign-law closed loop, stopped after wall_limit seconds."""
+    law = sign
+    x4_start = x4_start_of(law)
+    start, cpu_start = time.perf_counter(), time.thread_time()
+    state = {"t": 0.0, "nfev": 0}
+
+    def f(t, y):
+        state["nfev"] += 1
+        if state["nfev"] % 1000 == 0 and time.perf_counter() - start > wall_limit:
+            raise WallLimit()
+        state["t"] = max(state["t"], t)
+        return rhs(t, y, x4_start, law)
+
+    out = {"horizon": horizon, "rtol": rtol, "atol": atol, "gamma": GAMMA, "law": "sign"}
+    try:
+        sol = solve_ivp(f, (0.0, horizon), np.zeros(5), method="RK45", rtol=rtol, atol=atol)
+        out.update(
+            success=bool(sol.success),
+            t_reached=float(sol.t[-1]),
+            steps_accepted=len(sol.t) - 1,
+            steps_rejected=int((sol.nfev - 2) // 6 - (len(sol.t) - 1)),
+            final_state=[float(v) for v in sol.y[:, -1]],
+        )
+    except WallLimit:
+        out.update(success=False, t_reached=state["t"], stopped="wall-time limit")
+    out.update(
+        nfev=state["nfev"],
+        seconds=time.perf_counter() - start,
+        cpu_seconds=time.thread_time() - cpu_start,
+    )
+    return out
+
+
 def rk45(horizon, rtol, atol, width):
     """solve_ivp RK45 on the tanh-law closed loop (augmented state with the ISM integral)."""
 
@@ -182,14 +230,21 @@ def main():
     p.add_argument("--atol", type=float, default=1e-8)
     p.add_argument("--width", type=float, default=0.1)
     p.add_argument("--skip-rk4", action="store_true")
+    p.add_argument("--sliding", action="store_true", help="sign law for solve_ivp")
+    p.add_argument("--gamma", type=float, default=GAMMA)
+    p.add_argument("--wall-limit", type=float, default=120.0)
     a = p.parse_args()
+    set_gamma(a.gamma)
     out = {"numpy": np.__version__, "python": ".".join(map(str, __import__("sys").version_info[:3]))}
     import scipy
 
     out["scipy"] = scipy.__version__
     if not a.skip_rk4:
         out["rk4"] = rk4_loop(a.rk4_horizon, a.step)
-    out["rk45"] = rk45(a.ivp_horizon, a.rtol, a.atol, a.width)
+    if a.sliding:
+        out["rk45"] = rk45_sliding(a.ivp_horizon, a.rtol, a.atol, a.wall_limit)
+    else:
+        out["rk45"] = rk45(a.ivp_horizon, a.rtol, a.atol, a.width)
     print(json.dumps(out))
 
 

@@ -1,11 +1,13 @@
 //! The simulation loop allocates nothing: a counting global allocator sees zero heap
 //! allocations during [`Simulator::execute`] for every integrator with every controller,
-//! in both controller modes (set-up in [`Simulator::prepare`] is excluded).
+//! in both controller modes (set-up in [`Simulator::prepare`] is excluded). With events
+//! and Filippov sliding on, the event scan's scratch is sized once when the run starts:
+//! a run twice as long allocates exactly as often (zero per step).
 
 mod common;
 
 use common::counting::{allocations_during, assert_counter_works, Counting};
-use ismh::{Controller, ControllerMode, Integrator, Simulator};
+use ismh::{Controller, ControllerMode, Discontinuities, Integrator, Simulator};
 use ismh_integrators::{Dopri5, Dp5Fixed, Euler, Rk4};
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
 use ismh_suite::paper::study::{paper_matched, paper_unmatched, PaperSimulation};
@@ -19,6 +21,22 @@ where
     C: Controller<f64, 4, 1, 1>,
     I: Integrator<f64>,
 {
+    run_allocations(controller, integrator, mode, Discontinuities::None, 0.05)
+}
+
+/// Heap allocations made by `execute` over [0, end] with the given treatment of the
+/// discontinuities, and the steps it took.
+fn run_allocations<C, I>(
+    controller: C,
+    integrator: I,
+    mode: ControllerMode<f64>,
+    discontinuities: Discontinuities,
+    end: f64,
+) -> (usize, u64)
+where
+    C: Controller<f64, 4, 1, 1>,
+    I: Integrator<f64>,
+{
     let (w_m, w_u) = (paper_matched(), paper_unmatched());
     let mut sim = Simulator::new(
         FlexibleJointRobot::paper(),
@@ -27,14 +45,20 @@ where
         w_m,
         w_u,
     )
-    .horizon(0.0, 0.05)
+    .horizon(0.0, end)
     .output_interval(1e-3)
     .mode(mode)
     .actuator(paper_actuator(), "voltage");
+    sim.options.discontinuities = discontinuities;
     let mut buffers = sim.prepare().unwrap();
     let (allocations, outcome) = allocations_during(|| sim.execute(&mut buffers));
     outcome.unwrap();
-    assert_eq!(buffers.trajectory.len(), 51, "the output grid was recorded");
+    let samples = (end / 1e-3).round() as usize + 1;
+    assert_eq!(
+        buffers.trajectory.len(),
+        samples,
+        "the output grid was recorded"
+    );
     (allocations, buffers.stats.steps_accepted)
 }
 
@@ -79,4 +103,42 @@ fn simulation_loop_allocates_nothing() {
         each_integrator!(sim.cao_xu().build(sim.reference()).unwrap());
     }
     assert_eq!(checked, 16);
+}
+
+#[test]
+fn event_driven_loop_allocates_nothing_per_step() {
+    let sim = PaperSimulation::One;
+    assert_counter_works();
+    let dopri5 = || Dopri5::new(1e-6, 1e-9).unwrap();
+    let filippov = |end: f64, cao_xu: bool| {
+        let (c, s) = (ControllerMode::Continuous, Discontinuities::Filippov);
+        if cao_xu {
+            run_allocations(
+                sim.cao_xu().build(sim.reference()).unwrap(),
+                dopri5(),
+                c,
+                s,
+                end,
+            )
+        } else {
+            run_allocations(
+                sim.ismh().build(sim.reference()).unwrap(),
+                dopri5(),
+                c,
+                s,
+                end,
+            )
+        }
+    };
+    // Both slide from t = 0 (s(t0) = 0); the longer runs also cross the square wave's
+    // jump at t = π, a time event.
+    for cao_xu in [false, true] {
+        let (short, long) = (filippov(2.0, cao_xu), filippov(4.0, cao_xu));
+        assert!(long.1 > short.1 + 10, "{} vs {} steps", long.1, short.1);
+        assert_eq!(
+            long.0, short.0,
+            "cao_xu = {cao_xu}: {} allocations in {} steps, {} in {}",
+            long.0, long.1, short.0, short.1
+        );
+    }
 }

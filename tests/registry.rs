@@ -29,6 +29,10 @@ const BUILT_INS: &[(PluginKind, &str)] = &[
     (PluginKind::SwitchingLaw, "saturation"),
     (PluginKind::SwitchingLaw, "tanh"),
     (PluginKind::SwitchingLaw, "paper_literal_sign_of_s"),
+    (PluginKind::Discontinuities, "auto"),
+    (PluginKind::Discontinuities, "none"),
+    (PluginKind::Discontinuities, "events"),
+    (PluginKind::Discontinuities, "filippov"),
 ];
 
 #[test]
@@ -66,6 +70,12 @@ fn every_plugin_round_trips_through_its_trait_object() {
     assert!(all.len() >= BUILT_INS.len());
     for entry in all {
         let example = (entry.example)().unwrap();
+        if entry.kind == PluginKind::Discontinuities {
+            // A plain string in files: the name itself.
+            assert_eq!(example, Value::from(entry.name));
+            assert_eq!(round_trip::<ismh::Discontinuities>(&example), example);
+            continue;
+        }
         // The listing's name is the name the file format uses.
         assert_eq!(example["type"], Value::from(entry.name), "{}", entry.name);
         let back = match entry.kind {
@@ -77,6 +87,7 @@ fn every_plugin_round_trips_through_its_trait_object() {
             PluginKind::Reference => round_trip::<Box<dyn ReferencePlugin>>(&example),
             PluginKind::Disturbance => round_trip::<Box<dyn SignalPlugin>>(&example),
             PluginKind::SwitchingLaw => round_trip::<SwitchingFunction<f64>>(&example),
+            PluginKind::Discontinuities => unreachable!("handled above"),
         };
         assert_eq!(back, example, "{:?} {}", entry.kind, entry.name);
         // And through TOML, the primary file format (as a table under a key; TOML has no

@@ -23,7 +23,7 @@ use ismh::model::linearize::Linearization;
 use ismh::{
     AffineSystem, ControlOutput, Controller, Error, Exogenous, GainBounds, HInfController,
     IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Result, Scalar, SlidingSurface,
-    SwitchingLaw,
+    Switched, SwitchingLaw,
 };
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -184,6 +184,49 @@ where
     }
 }
 
+impl<T, S, H, const N: usize, const M: usize> IsmHinfRegulator<T, S, H, N, M>
+where
+    T: Scalar,
+    H: HInfController<T, N, M>,
+{
+    /// The control, the rate of ζ and the law's argument ψ; u1 from the law unless given
+    /// (docs/method.md §17.1).
+    #[inline(always)]
+    fn parts<const P: usize>(
+        &self,
+        e0: &SVector<T, N>,
+        t: T,
+        x: &SVector<T, N>,
+        integral: &SVector<T, M>,
+        given: Option<&SVector<T, M>>,
+    ) -> (ControlOutput<T, N, M>, SVector<T, M>, SVector<T, M>)
+    where
+        S: AffineSystem<T, N, M, P>,
+    {
+        let e = x - self.system.setpoint;
+        let u0: SVector<T, M> = self.nominal.control(&self.system, &e, t);
+        let s = self.surface.value(e0, &e, integral);
+        let xi = self.surface.switching_direction(&self.system, &e, t, &s);
+        let u1 = match given {
+            Some(u1) => *u1,
+            None => self.switching.apply(&xi, &s),
+        };
+        let rate = self.surface.integral_rate(&self.system, &e, t, &u0);
+        (
+            ControlOutput {
+                input: self.system.pre_feedback(&e) + u0 + u1,
+                nominal: u0,
+                switching: u1,
+                sliding: s,
+                error: e,
+                reference: self.system.setpoint[0],
+            },
+            rate,
+            self.switching.argument(&xi, &s),
+        )
+    }
+}
+
 impl<T, S, H, const N: usize, const M: usize, const P: usize> Controller<T, N, M, P>
     for IsmHinfRegulator<T, S, H, N, M>
 where
@@ -221,23 +264,30 @@ where
         integral: &Self::State,
         _exo: &Exogenous<T, M, P>,
     ) -> (ControlOutput<T, N, M>, Self::State) {
-        let e = x - self.system.setpoint;
-        let u0: SVector<T, M> = self.nominal.control(&self.system, &e, t);
-        let s = self.surface.value(e0, &e, integral);
-        let xi = self.surface.switching_direction(&self.system, &e, t, &s);
-        let u1 = self.switching.apply(&xi, &s);
-        let rate = self.surface.integral_rate(&self.system, &e, t, &u0);
-        (
-            ControlOutput {
-                input: self.system.pre_feedback(&e) + u0 + u1,
-                nominal: u0,
-                switching: u1,
-                sliding: s,
-                error: e,
-                reference: self.system.setpoint[0],
-            },
+        let (out, rate, _) = self.parts(e0, t, x, integral, None);
+        (out, rate)
+    }
+
+    fn switching_law(&self) -> Option<&SwitchingLaw<T, M>> {
+        Some(&self.switching)
+    }
+
+    fn switched(
+        &self,
+        e0: &SVector<T, N>,
+        t: T,
+        _: &(),
+        x: &SVector<T, N>,
+        integral: &Self::State,
+        _exo: &Exogenous<T, M, P>,
+        u1: &SVector<T, M>,
+    ) -> Option<Switched<T, N, M, Self::State>> {
+        let (output, rate, argument) = self.parts(e0, t, x, integral, Some(u1));
+        Some(Switched {
+            output,
             rate,
-        )
+            argument,
+        })
     }
 
     fn reads_unmatched_rate(&self) -> bool {

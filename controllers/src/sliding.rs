@@ -10,7 +10,7 @@
 
 use ismh::{
     ControlOutput, Controller, Exogenous, HInfController, IntegralSlidingSurface, LinearSystem,
-    Reference, Scalar, SlidingSurface, SwitchingLaw,
+    Reference, Scalar, SlidingSurface, Switched, SwitchingLaw,
 };
 use nalgebra::{SMatrix, SVector, Vector1};
 
@@ -132,6 +132,61 @@ impl<T: Scalar, R, H> FjrSlidingController<T, R, H> {
     }
 }
 
+impl<T, R, H> FjrSlidingController<T, R, H>
+where
+    T: Scalar,
+    R: Reference<T>,
+    H: HInfController<T, 4, 1>,
+{
+    /// The control, the rate of ζ and the law's argument ψ; u1 from the law unless given
+    /// (docs/method.md §17.1).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn parts(
+        &self,
+        x0: &SVector<T, 4>,
+        t: T,
+        jet: &[T; 5],
+        x: &SVector<T, 4>,
+        state: &SVector<T, 1>,
+        exo: &Exogenous<T, 1, 1>,
+        given: Option<&SVector<T, 1>>,
+    ) -> (ControlOutput<T, 4, 1>, SVector<T, 1>, SVector<T, 1>) {
+        let e = self
+            .backstepping
+            .errors(x, jet, exo.unmatched[0], exo.unmatched_rate[0]);
+        let c = &self.compiled;
+        let u0: SVector<T, 1> = if self.nominal_from.is_none_or(|t_on| t >= t_on) {
+            match &c.gain {
+                Some(k) => k * e.x,
+                None => self.nominal.control(&c.linear, &e.x, t),
+            }
+        } else {
+            SVector::zeros()
+        };
+        let s = self.surface.value(x0, &e.x, state);
+        let xi = c.db.transpose() * s;
+        let u1 = match given {
+            Some(u1) => *u1,
+            None => self.switching.apply(&xi, &s),
+        };
+        let tau = self.backstepping.nominal_torque(x, &e) + u0[0] + u1[0];
+        let rate = c.da * e.x + c.db * u0;
+        (
+            ControlOutput {
+                input: Vector1::new(tau),
+                nominal: u0,
+                switching: u1,
+                sliding: s,
+                error: e.x,
+                reference: jet[0],
+            },
+            rate,
+            self.switching.argument(&xi, &s),
+        )
+    }
+}
+
 impl<T, R, H> Controller<T, 4, 1, 1> for FjrSlidingController<T, R, H>
 where
     T: Scalar,
@@ -178,34 +233,34 @@ where
         state: &Self::State,
         exo: &Exogenous<T, 1, 1>,
     ) -> (ControlOutput<T, 4, 1>, Self::State) {
-        let e = self
-            .backstepping
-            .errors(x, jet, exo.unmatched[0], exo.unmatched_rate[0]);
-        let c = &self.compiled;
-        let u0: SVector<T, 1> = if self.nominal_from.is_none_or(|t_on| t >= t_on) {
-            match &c.gain {
-                Some(k) => k * e.x,
-                None => self.nominal.control(&c.linear, &e.x, t),
-            }
-        } else {
-            SVector::zeros()
-        };
-        let s = self.surface.value(x0, &e.x, state);
-        let xi = c.db.transpose() * s;
-        let u1 = self.switching.apply(&xi, &s);
-        let tau = self.backstepping.nominal_torque(x, &e) + u0[0] + u1[0];
-        let rate = c.da * e.x + c.db * u0;
-        (
-            ControlOutput {
-                input: Vector1::new(tau),
-                nominal: u0,
-                switching: u1,
-                sliding: s,
-                error: e.x,
-                reference: jet[0],
-            },
+        let (out, rate, _) = self.parts(x0, t, jet, x, state, exo, None);
+        (out, rate)
+    }
+
+    fn switching_law(&self) -> Option<&SwitchingLaw<T, 1>> {
+        Some(&self.switching)
+    }
+
+    fn switched(
+        &self,
+        x0: &SVector<T, 4>,
+        t: T,
+        jet: &[T; 5],
+        x: &SVector<T, 4>,
+        state: &Self::State,
+        exo: &Exogenous<T, 1, 1>,
+        u1: &SVector<T, 1>,
+    ) -> Option<Switched<T, 4, 1, Self::State>> {
+        let (output, rate, argument) = self.parts(x0, t, jet, x, state, exo, Some(u1));
+        Some(Switched {
+            output,
             rate,
-        )
+            argument,
+        })
+    }
+
+    fn next_jump(&self, t: T) -> Option<T> {
+        self.nominal_from.filter(|&t_on| t_on > t)
     }
 
     fn reads_unmatched_rate(&self) -> bool {

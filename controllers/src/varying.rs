@@ -41,8 +41,8 @@ use ismh::hinf::riccati::HinfRiccatiProblem;
 use ismh::{
     AffineSystem, Build, Checked, Condition, ControlOutput, Controller, Exogenous,
     HInfController as _, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage, Reference,
-    Result, Scalar, SlidingSurface, StorageFunction, SwitchingFunction, SwitchingLaw, Validate,
-    WeightedStateOutput,
+    Result, Scalar, SlidingSurface, StorageFunction, Switched, SwitchingFunction, SwitchingLaw,
+    Validate, WeightedStateOutput,
 };
 use ismh_plants::VaryingStiffnessParameters;
 use nalgebra::{DMatrix, Matrix4, RowVector4, SMatrix, SVector, Vector1, Vector4};
@@ -247,6 +247,54 @@ impl<T: Scalar, R, V> FjrVaryingController<T, R, V> {
     }
 }
 
+impl<T, R, V> FjrVaryingController<T, R, V>
+where
+    T: Scalar,
+    R: Reference<T>,
+    V: StorageFunction<T, 4>,
+{
+    /// The control, the rate of ζ and the law's argument ψ; u1 from the law unless given
+    /// (docs/method.md §17.1).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn parts(
+        &self,
+        x0: &SVector<T, 4>,
+        t: T,
+        jet: &[T; 5],
+        plant: &SVector<T, 4>,
+        integral: &SVector<T, 1>,
+        exo: &Exogenous<T, 1, 1>,
+        given: Option<&SVector<T, 1>>,
+    ) -> (ControlOutput<T, 4, 1>, SVector<T, 1>, SVector<T, 1>) {
+        let e = self
+            .backstepping
+            .errors(plant, jet, t, exo.unmatched[0], exo.unmatched_rate[0]);
+        let system = &self.backstepping.error_system;
+        let u0: SVector<T, 1> = self.nominal.control(system, &e.x, t);
+        let s = self.surface.value(x0, &e.x, integral);
+        let xi = self.surface.switching_direction(system, &e.x, t, &s);
+        let u1 = match given {
+            Some(u1) => *u1,
+            None => self.switching.apply(&xi, &s),
+        };
+        let tau = self.backstepping.nominal_torque(plant, &e, t) + u0[0] + u1[0];
+        let rate = self.surface.integral_rate(system, &e.x, t, &u0);
+        (
+            ControlOutput {
+                input: Vector1::new(tau),
+                nominal: u0,
+                switching: u1,
+                sliding: s,
+                error: e.x,
+                reference: jet[0],
+            },
+            rate,
+            self.switching.argument(&xi, &s),
+        )
+    }
+}
+
 impl<T, R, V> Controller<T, 4, 1, 1> for FjrVaryingController<T, R, V>
 where
     T: Scalar,
@@ -294,27 +342,30 @@ where
         integral: &Self::State,
         exo: &Exogenous<T, 1, 1>,
     ) -> (ControlOutput<T, 4, 1>, Self::State) {
-        let e = self
-            .backstepping
-            .errors(plant, jet, t, exo.unmatched[0], exo.unmatched_rate[0]);
-        let system = &self.backstepping.error_system;
-        let u0: SVector<T, 1> = self.nominal.control(system, &e.x, t);
-        let s = self.surface.value(x0, &e.x, integral);
-        let xi = self.surface.switching_direction(system, &e.x, t, &s);
-        let u1 = self.switching.apply(&xi, &s);
-        let tau = self.backstepping.nominal_torque(plant, &e, t) + u0[0] + u1[0];
-        let rate = self.surface.integral_rate(system, &e.x, t, &u0);
-        (
-            ControlOutput {
-                input: Vector1::new(tau),
-                nominal: u0,
-                switching: u1,
-                sliding: s,
-                error: e.x,
-                reference: jet[0],
-            },
+        let (out, rate, _) = self.parts(x0, t, jet, plant, integral, exo, None);
+        (out, rate)
+    }
+
+    fn switching_law(&self) -> Option<&SwitchingLaw<T, 1>> {
+        Some(&self.switching)
+    }
+
+    fn switched(
+        &self,
+        x0: &SVector<T, 4>,
+        t: T,
+        jet: &[T; 5],
+        plant: &SVector<T, 4>,
+        integral: &Self::State,
+        exo: &Exogenous<T, 1, 1>,
+        u1: &SVector<T, 1>,
+    ) -> Option<Switched<T, 4, 1, Self::State>> {
+        let (output, rate, argument) = self.parts(x0, t, jet, plant, integral, exo, Some(u1));
+        Some(Switched {
+            output,
             rate,
-        )
+            argument,
+        })
     }
 
     fn reference_name(&self) -> String {

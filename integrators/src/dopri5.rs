@@ -1008,6 +1008,10 @@ impl<T: Scalar> Integrator<T> for Dopri5 {
         true
     }
 
+    fn is_adaptive(&self) -> bool {
+        true
+    }
+
     /// Hairer's `CONTD5`: the fourth-order continuous extension over the last accepted
     /// step `[t_old, t_old + h]` (with a relative slack of 1e-12 at both ends).
     fn interpolate<S: OdeState<T>>(&self, ws: &Dopri5Workspace<T, S>, t: T) -> Option<S> {

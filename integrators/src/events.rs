@@ -61,7 +61,7 @@
 //! ```
 //! [`EventDriver`] wraps this loop, with time events.
 
-use ismh::sim::integrator::{Direction, Event, EventFunctions};
+use ismh::sim::integrator::{just_below, Direction, Event, EventFunctions};
 use ismh::{lit, to_f64, Error, Integrator, OdeState, Result, RightHandSide, Scalar, StepStats};
 
 /// The probe after the start of a fresh window, in bracket tolerances `2ε·max(|t|, |h|)`.
@@ -915,16 +915,5 @@ impl<'i, T: Scalar, S: OdeState<T>, I: Integrator<T>> EventDriver<'i, T, S, I> {
             }
             _ => (self.t >= t_end).then_some(Stop::End),
         }
-    }
-}
-
-/// A time strictly below `t` by at most two units in the last place.
-fn just_below<T: Scalar>(t: T) -> T {
-    let eps = T::default_epsilon();
-    let below = t - t.abs() * eps;
-    if below < t {
-        below
-    } else {
-        t - eps * eps
     }
 }

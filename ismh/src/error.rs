@@ -120,6 +120,23 @@ pub enum Error {
         /// The integrator's error.
         cause: Box<Error>,
     },
+    /// Switching events accumulated (a Zeno point, docs/method.md §17.6): more than
+    /// `count` events of the discontinuity treatment within `span` seconds.
+    #[error(
+        "{count} switching events within {span:e} s up to t = {t} (last on {function}), state          = {state}: the switching accumulates here (a Zeno point); with `discontinuities =          \"events\"` this is a sliding motion — use \"filippov\" — otherwise use a          boundary-layer switching law or a sampled controller"
+    )]
+    Zeno {
+        /// Simulation time of the last event.
+        t: f64,
+        /// Number of events in the window.
+        count: usize,
+        /// Length of the window (s).
+        span: f64,
+        /// The event function of the last event, e.g. `switching function ψ_1`.
+        function: String,
+        /// The plant state.
+        state: String,
+    },
     /// A matrix that must be invertible is (numerically) singular.
     #[error("{what} is singular at t = {t}: {hint}")]
     Singular {

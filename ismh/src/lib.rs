@@ -75,17 +75,17 @@ pub use model::system::{channel_coupling, AffineSystem, LinearSystem};
 pub use params::{Build, Checked, Validate};
 pub use scalar::{lit, sgn, to_f64, Scalar};
 pub use sim::actuator::Actuator;
-pub use sim::controller::{ControlOutput, Controller, Exogenous};
+pub use sim::controller::{ControlOutput, Controller, Exogenous, Switched};
 pub use sim::integrator::{integrate, Integrator, RightHandSide, StepStats};
-pub use sim::metrics::{ErrorMetrics, Metrics, MetricsAccumulator};
+pub use sim::metrics::{ErrorMetrics, Metrics, MetricsAccumulator, SlidingMetrics};
 pub use sim::observer::{AsRows, Observer, SampleRow};
 pub use sim::signal::{
     BoxedSignal, Constant, ConstantReference, Reference, Signal, SignalSum, Sine, SineReference,
     Sinusoid, Square, Step, SumOfSines, VectorSignal, Zero,
 };
 pub use sim::simulator::{
-    write_csv_row, ControllerMode, Run, RunBuffers, Sample, SampleObserver, SimulationOptions,
-    Simulator,
+    write_csv_row, ControllerMode, Discontinuities, Run, RunBuffers, Sample, SampleObserver,
+    SimulationOptions, Simulator,
 };
 pub use sim::state::{Augmented, OdeState};
 pub use sliding::surface::{

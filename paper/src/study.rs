@@ -141,6 +141,7 @@ where
         command_name: "voltage".into(),
         output_weight: settings.output_weight,
         state_bound: None,
+        discontinuities: Default::default(),
     };
     let plant = FlexibleJointRobot::paper();
     let x0 = SVector::<f64, 4>::zeros();

@@ -58,7 +58,10 @@ fn limit_label(limit: f64) -> String {
 /// The figures of merit of docs/method.md §9 as a JSON object with their standard names:
 /// `rms_x1, max_abs_x1, …, iae_x1, ise_x1, …, peak_voltage, energy_v2, time_over_10v,
 /// tv_voltage_per_s, sup_abs_s, rms_s, l2_gain, rhs_evals, steps_accepted,
-/// steps_rejected` (error, command and limit names from `naming`).
+/// steps_rejected` (error, command and limit names from `naming`); runs with events or
+/// Filippov sliding add `discontinuities, reaching_time, sliding_fraction, switchings,
+/// sliding_entries, sliding_exits, time_events, extra_evaluations` (docs/method.md §17.7;
+/// `reaching_time` is null when the run never slides on every channel).
 pub fn metrics_map(m: &Metrics, naming: &MetricNaming) -> Map<String, Value> {
     let mut map = Map::new();
     let mut put = |k: String, v: Value| {
@@ -88,6 +91,16 @@ pub fn metrics_map(m: &Metrics, naming: &MetricNaming) -> Map<String, Value> {
     put("rhs_evals".into(), m.stats.rhs_evals.into());
     put("steps_accepted".into(), m.stats.steps_accepted.into());
     put("steps_rejected".into(), m.stats.steps_rejected.into());
+    if let Some(sl) = &m.sliding {
+        put("discontinuities".into(), sl.treatment.name().into());
+        put("reaching_time".into(), sl.reaching_time.into());
+        put("sliding_fraction".into(), sl.sliding_fraction.into());
+        put("switchings".into(), sl.switchings.into());
+        put("sliding_entries".into(), sl.sliding_entries.into());
+        put("sliding_exits".into(), sl.sliding_exits.into());
+        put("time_events".into(), sl.time_events.into());
+        put("extra_evaluations".into(), sl.extra_evaluations.into());
+    }
     map
 }
 

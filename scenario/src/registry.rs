@@ -252,6 +252,9 @@ pub enum PluginKind {
     Disturbance,
     /// Switching laws (the `switching` field of the sliding-mode controllers).
     SwitchingLaw,
+    /// Treatments of the discontinuities (the `discontinuities` field of `[simulation]`,
+    /// docs/method.md §17).
+    Discontinuities,
 }
 
 impl PluginKind {
@@ -264,6 +267,7 @@ impl PluginKind {
             PluginKind::Reference => "[reference]",
             PluginKind::Disturbance => "[disturbances] matched/unmatched",
             PluginKind::SwitchingLaw => "controller.switching",
+            PluginKind::Discontinuities => "simulation.discontinuities",
         }
     }
 }

@@ -47,7 +47,7 @@
 
 use std::path::{Path, PathBuf};
 
-use ismh::{Actuator, Condition, ControllerMode, Error, SimulationOptions};
+use ismh::{Actuator, Condition, ControllerMode, Discontinuities, Error, SimulationOptions};
 use serde::{Deserialize, Serialize};
 
 use crate::dynrun::{DynRun, MetricNaming};
@@ -108,6 +108,15 @@ pub struct SimulationConfig {
     /// Stop the run (keeping what was simulated) when some |xᵢ| exceeds this.
     #[serde(default)]
     pub state_bound: Option<f64>,
+    /// The treatment of the switching law's and the signals' jumps: `auto` (Filippov
+    /// for an adaptive integrator, none for a fixed-step one), `none`, `events` or
+    /// `filippov` (docs/method.md §17).
+    #[serde(default, skip_serializing_if = "is_auto")]
+    pub discontinuities: Discontinuities,
+}
+
+fn is_auto(d: &Discontinuities) -> bool {
+    *d == Discontinuities::Auto
 }
 
 fn command() -> String {
@@ -413,6 +422,7 @@ impl Scenario {
             command_name: self.actuator.name.clone(),
             output_weight: s.output_weight,
             state_bound: s.state_bound,
+            discontinuities: s.discontinuities,
         })
     }
 

@@ -17,6 +17,7 @@ use nalgebra::SVector;
 
 use crate::scalar::Scalar;
 use crate::sim::state::OdeState;
+use crate::sliding::switching::SwitchingLaw;
 
 /// The disturbances at time t, as the simulator applies them to the plant.
 ///
@@ -48,6 +49,18 @@ pub struct ControlOutput<T: Scalar, const N: usize, const M: usize> {
     pub error: SVector<T, N>,
     /// The reference the primary output should follow (e.g. q_d).
     pub reference: T,
+}
+
+/// What [`Controller::switched`] returns: the control formed with a given u1, the rate of
+/// the internal state, and the switching law's argument ψ.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Switched<T: Scalar, const N: usize, const M: usize, S> {
+    /// The control output with `switching` = the given u1.
+    pub output: ControlOutput<T, N, M>,
+    /// The internal state's rate.
+    pub rate: S,
+    /// The law's argument ψ (ξ = (DB)ᵀ s for the corrected law, docs/method.md §2).
+    pub argument: SVector<T, M>,
 }
 
 /// A feedback controller for a plant with N states, M inputs and P unmatched
@@ -109,6 +122,47 @@ pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> 
         exogenous: &Exogenous<T, M, P>,
     ) -> (ControlOutput<T, N, M>, Self::State) {
         self.evaluate_with(context, t, &self.time_terms(t), x, state, exogenous)
+    }
+
+    /// The switching law u1 = −Γ φ(ψ) of a sliding-mode controller, when it has one.
+    ///
+    /// With a discontinuous law (sign, unit vector) and [`Controller::switched`]
+    /// implemented, the simulator can integrate the closed loop as a Filippov system:
+    /// the switching functions ψ are located as events and the ideal sliding motion is
+    /// integrated with the equivalent control (docs/method.md §17). `None` (the default)
+    /// for controllers without a switching term.
+    fn switching_law(&self) -> Option<&SwitchingLaw<T, M>> {
+        None
+    }
+
+    /// The control at (t, x) with the switching term u1 *given* instead of computed from
+    /// the law, and the law's argument ψ (the u1 of [`Controller::evaluate_with`] is
+    /// −Γ φ(ψ)): the affine dependence of the closed loop on u1 that the Filippov
+    /// integration needs (docs/method.md §17.1). The returned output has `switching =
+    /// *u1` and `input` formed with it; the internal state's rate is the one of
+    /// [`Controller::evaluate_with`] with that u1.
+    ///
+    /// `None` (the default) for controllers that do not expose it; controllers with a
+    /// [`Controller::switching_law`] should implement it.
+    #[allow(clippy::too_many_arguments)]
+    fn switched(
+        &self,
+        _context: &Self::Context,
+        _t: T,
+        _terms: &Self::TimeTerms,
+        _x: &SVector<T, N>,
+        _state: &Self::State,
+        _exogenous: &Exogenous<T, M, P>,
+        _u1: &SVector<T, M>,
+    ) -> Option<Switched<T, N, M, Self::State>> {
+        None
+    }
+
+    /// The first time after `t` at which the controller's own law jumps in time (e.g. a
+    /// feedback term switched on at a set time), a time event of the event-driven
+    /// simulation (docs/method.md §17.5); `None` (the default) when there is none.
+    fn next_jump(&self, _t: T) -> Option<T> {
+        None
     }
 
     /// Whether [`Controller::evaluate`] reads `exogenous.unmatched_rate` (ẇ_u), as an

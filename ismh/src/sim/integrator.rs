@@ -192,6 +192,12 @@ pub trait Integrator<T: Scalar> {
         self.step_from(workspace, rhs, None, t, y, t_end, stats)
     }
 
+    /// `true` for an integrator that chooses its own step size (error control), where
+    /// `discontinuities = "auto"` means Filippov sliding (docs/method.md §17).
+    fn is_adaptive(&self) -> bool {
+        false
+    }
+
     /// `true` when [`Integrator::interpolate`] gives values inside the last step.
     fn has_dense_output(&self) -> bool {
         false
@@ -246,6 +252,19 @@ pub trait Integrator<T: Scalar> {
         G: EventFunctions<T, S>,
     {
         Err(no_event_location(self.name()))
+    }
+}
+
+/// A time strictly below `t` by at most two units in the last place: where a step towards
+/// a time event at `t` ends, so that its last stages see the right-hand side before the
+/// jump (docs/method.md §17.5).
+pub fn just_below<T: Scalar>(t: T) -> T {
+    let eps = T::default_epsilon();
+    let below = t - t.abs() * eps;
+    if below < t {
+        below
+    } else {
+        t - eps * eps
     }
 }
 

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::scalar::{to_f64, Scalar};
 use crate::sim::integrator::StepStats;
+use crate::sim::simulator::Discontinuities;
 
 /// Per-component tracking-error figures.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -49,6 +50,34 @@ pub struct Metrics {
     pub l2_gain: f64,
     /// Integration counts.
     pub stats: StepStats,
+    /// The figures of the switching, for runs with events or Filippov sliding
+    /// (docs/method.md §17.7); absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sliding: Option<SlidingMetrics>,
+}
+
+/// Figures of an event-driven run (docs/method.md §9, §17.7).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SlidingMetrics {
+    /// The treatment the run had (`events` or `filippov`).
+    pub treatment: Discontinuities,
+    /// First time at which every channel slides (the end of the reaching phase); `None`
+    /// when the run never slides on all channels. 0 for an integral sliding mode above its
+    /// gain bound: no reaching phase.
+    pub reaching_time: Option<f64>,
+    /// Fraction of the run during which every channel slides.
+    pub sliding_fraction: f64,
+    /// Crossings of a switching surface (the held value changed sides).
+    pub switchings: u64,
+    /// Entries of a channel into sliding (including at the start).
+    pub sliding_entries: u64,
+    /// Exits of a channel from sliding.
+    pub sliding_exits: u64,
+    /// Jumps of the signals and of the controller's schedule stepped to exactly.
+    pub time_events: u64,
+    /// Closed-loop evaluations spent on the equivalent control and the switching
+    /// functions (beyond the integrator's `rhs_evals`).
+    pub extra_evaluations: u64,
 }
 
 #[derive(Clone, Copy)]
@@ -81,6 +110,7 @@ pub struct MetricsAccumulator<T: Scalar, const N: usize, const M: usize> {
     sliding_sup: T,
     z_energy: T,
     w_energy: T,
+    sliding: Option<SlidingMetrics>,
 }
 
 impl<T: Scalar, const N: usize, const M: usize> MetricsAccumulator<T, N, M> {
@@ -103,7 +133,13 @@ impl<T: Scalar, const N: usize, const M: usize> MetricsAccumulator<T, N, M> {
             sliding_sup: T::zero(),
             z_energy: T::zero(),
             w_energy: T::zero(),
+            sliding: None,
         }
+    }
+
+    /// Sets the figures of the switching of an event-driven run.
+    pub fn set_sliding(&mut self, sliding: SlidingMetrics) {
+        self.sliding = Some(sliding);
     }
 
     /// Adds the instant t (non-decreasing) to the figures.
@@ -187,6 +223,7 @@ impl<T: Scalar, const N: usize, const M: usize> MetricsAccumulator<T, N, M> {
                 f64::NAN
             },
             stats,
+            sliding: self.sliding,
         }
     }
 }

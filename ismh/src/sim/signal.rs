@@ -30,6 +30,52 @@ pub trait Signal<T: Scalar> {
     fn validate(&self, _what: &str) -> Result<()> {
         Ok(())
     }
+    /// The first time after `t` at which w jumps (a square-wave edge, a step time), if
+    /// any: a time event of the event-driven simulation (docs/method.md §17.5), where the
+    /// integration stops and restarts instead of rejecting its way down to the jump.
+    /// `None` (the default) for a continuous signal. At the returned time the signal
+    /// already has its new value (signals are right-continuous at their jumps).
+    fn next_jump(&self, _t: T) -> Option<T> {
+        None
+    }
+}
+
+/// The earliest of several optional times.
+#[inline]
+pub fn earliest<T: Scalar>(times: impl IntoIterator<Item = Option<T>>) -> Option<T> {
+    times
+        .into_iter()
+        .flatten()
+        .fold(None, |best: Option<T>, t| {
+            Some(best.map_or(t, |b| b.min(t)))
+        })
+}
+
+/// The first time after `t` at which `value` changes, near the estimate `t_jump` (the
+/// floating-point point where a computed jump condition flips can be a few units in the
+/// last place away from its exact time): the smallest probe > `t` within a few ulp of
+/// `t_jump` whose value differs from the value just before.
+fn refine_jump<T: Scalar>(t: T, t_jump: T, value: impl Fn(T) -> T) -> T {
+    let ulp = t_jump.abs().max(lit(f64::MIN_POSITIVE)) * T::default_epsilon();
+    let mut lo = (t_jump - ulp * lit(8.0)).max(t);
+    let mut hi = t_jump + ulp * lit(8.0);
+    let left = value(lo);
+    if value(hi) == left || lo >= hi {
+        return t_jump.max(t);
+    }
+    // Bisection down to adjacent probes: `hi` is the first point with the new value.
+    for _ in 0..64 {
+        let mid = lo + (hi - lo) / lit(2.0);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if value(mid) == left {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
 }
 
 /// A smooth reference r(t): a [`Signal`] whose derivatives up to order 4 are known
@@ -343,6 +389,25 @@ impl<T: Scalar> Signal<T> for Square<T> {
     fn bound(&self) -> T {
         self.amplitude.abs()
     }
+    /// Edges where ω t + φ crosses a multiple of π.
+    fn next_jump(&self, t: T) -> Option<T> {
+        let (w, pi) = (self.frequency, T::pi());
+        if w == T::zero() || self.amplitude == T::zero() {
+            return None;
+        }
+        // The edges are the times of arg = kπ; the next k in the direction arg moves.
+        let arg = w * t + self.phase;
+        let k = if w > T::zero() {
+            (arg / pi).floor() + T::one()
+        } else {
+            (arg / pi).ceil() - T::one()
+        };
+        let step = if w > T::zero() { T::one() } else { -T::one() };
+        (0..3).map(|j| k + step * lit(j as f64)).find_map(|k| {
+            let edge = refine_jump(t, (k * pi - self.phase) / w, |tau| self.value(tau));
+            (edge > t).then_some(edge)
+        })
+    }
     fn validate(&self, what: &str) -> Result<()> {
         Sinusoid {
             amplitude: self.amplitude,
@@ -386,6 +451,9 @@ impl<T: Scalar> Signal<T> for Step<T> {
     fn bound(&self) -> T {
         self.before.abs().max(self.after.abs())
     }
+    fn next_jump(&self, t: T) -> Option<T> {
+        (t < self.time && self.before != self.after).then_some(self.time)
+    }
     fn validate(&self, what: &str) -> Result<()> {
         finite(&format!("{what}.time"), self.time)?;
         finite(&format!("{what}.before"), self.before)?;
@@ -414,6 +482,9 @@ impl<T: Scalar> Signal<T> for SignalSum<T> {
     fn bound(&self) -> T {
         total(self.terms.iter().map(|w| w.bound()))
     }
+    fn next_jump(&self, t: T) -> Option<T> {
+        earliest(self.terms.iter().map(|w| w.next_jump(t)))
+    }
     fn validate(&self, what: &str) -> Result<()> {
         self.terms
             .iter()
@@ -437,6 +508,9 @@ impl<T: Scalar, S: Signal<T> + ?Sized> Signal<T> for Box<S> {
     fn validate(&self, what: &str) -> Result<()> {
         (**self).validate(what)
     }
+    fn next_jump(&self, t: T) -> Option<T> {
+        (**self).next_jump(t)
+    }
 }
 
 /// A vector signal with K components, e.g. the matched disturbance w_m ∈ Rᴹ; like
@@ -453,6 +527,10 @@ pub trait VectorSignal<T: Scalar, const K: usize> {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the field.
     fn validate(&self, what: &str) -> Result<()>;
+    /// The first time after `t` at which some component jumps ([`Signal::next_jump`]).
+    fn next_jump(&self, _t: T) -> Option<T> {
+        None
+    }
 }
 
 impl<T: Scalar, W: Signal<T>, const K: usize> VectorSignal<T, K> for [W; K] {
@@ -471,6 +549,9 @@ impl<T: Scalar, W: Signal<T>, const K: usize> VectorSignal<T, K> for [W; K] {
         self.iter()
             .enumerate()
             .try_for_each(|(i, w)| w.validate(&format!("{what}[{i}]")))
+    }
+    fn next_jump(&self, t: T) -> Option<T> {
+        earliest(self.iter().map(|w| w.next_jump(t)))
     }
 }
 

@@ -32,6 +32,10 @@ use crate::sim::observer::Observer;
 use crate::sim::signal::VectorSignal;
 use crate::sim::state::{Augmented, OdeState};
 
+mod filippov;
+
+pub use filippov::Discontinuities;
+
 /// The most samples a run records (the trajectory is allocated before the run starts).
 pub const MAX_OUTPUT_SAMPLES: f64 = 1e8;
 
@@ -97,6 +101,9 @@ pub struct SimulationOptions<T> {
     /// Stop the run when some |xᵢ| of the plant state exceeds this (divergence guard).
     #[serde(default)]
     pub state_bound: Option<T>,
+    /// The treatment of the switching law's and the signals' jumps (docs/method.md §17).
+    #[serde(default)]
+    pub discontinuities: Discontinuities,
 }
 
 impl<T: Scalar> Default for SimulationOptions<T> {
@@ -110,6 +117,7 @@ impl<T: Scalar> Default for SimulationOptions<T> {
             command_name: "command".into(),
             output_weight: T::one(),
             state_bound: None,
+            discontinuities: Discontinuities::Auto,
         }
     }
 }
@@ -152,6 +160,27 @@ impl<T: Scalar> SimulationOptions<T> {
         }
         if let ControllerMode::Sampled { period } = self.mode {
             crate::error::require_positive("simulation.mode.period", f(period))?;
+            if matches!(
+                self.discontinuities,
+                Discontinuities::Events | Discontinuities::Filippov
+            ) {
+                return Err(Error::Config(format!(
+                    "simulation.discontinuities = \"{}\" needs a continuous controller: a \
+                     sampled controller holds its input between samples, so it has no \
+                     switching events or sliding motion; use \"none\" or \"auto\", or \
+                     mode = {{ type = \"continuous\" }}",
+                    self.discontinuities.name()
+                )));
+            }
+        }
+        if self.discontinuities == Discontinuities::Filippov && self.actuator.saturate {
+            return Err(Error::Config(
+                "simulation.discontinuities = \"filippov\" with actuator.saturate = true: the \
+                 limit makes the closed loop non-affine in the switching input, so the \
+                 equivalent control is not defined; use \"events\" or \"none\", or \
+                 saturate = false"
+                    .into(),
+            ));
         }
         crate::error::require_non_negative("simulation.output_weight", f(self.output_weight))?;
         if let Some(b) = self.state_bound {
@@ -186,6 +215,9 @@ pub struct Sample<T: Scalar, const N: usize, const M: usize, const P: usize> {
     pub matched: SVector<T, M>,
     /// Unmatched disturbance.
     pub unmatched: SVector<T, P>,
+    /// The equivalent control u_eq (every channel on its surface), recorded by runs with
+    /// Filippov sliding (docs/method.md §17.2).
+    pub equivalent: Option<SVector<T, M>>,
 }
 
 impl<T: Scalar, const N: usize, const M: usize, const P: usize> Sample<T, N, M, P> {
@@ -206,6 +238,9 @@ impl<T: Scalar, const N: usize, const M: usize, const P: usize> Sample<T, N, M, 
             row.extend(v.iter().map(|v| to_f64(*v)));
         }
         row.extend(self.unmatched.iter().map(|v| to_f64(*v)));
+        if let Some(u) = &self.equivalent {
+            row.extend(u.iter().map(|v| to_f64(*v)));
+        }
     }
 }
 
@@ -472,7 +507,29 @@ where
         c.extend(suffixed(&self.options.command_name, M));
         c.extend(suffixed("w_m", M));
         c.extend(suffixed("w_u", P));
+        if self.records_equivalent() {
+            c.extend(suffixed("u_eq", M));
+        }
         c
+    }
+
+    /// The discontinuity treatment the run gets (docs/method.md §17): the option with
+    /// `auto` resolved for the integrator and the controller mode.
+    pub fn discontinuities(&self) -> Discontinuities {
+        self.options.discontinuities.resolve(
+            self.integrator.is_adaptive(),
+            matches!(self.options.mode, ControllerMode::Sampled { .. }),
+        )
+    }
+
+    /// Whether the trajectory has the `u_eq` columns: Filippov sliding of a discontinuous
+    /// law.
+    fn records_equivalent(&self) -> bool {
+        self.discontinuities() == Discontinuities::Filippov
+            && self
+                .controller
+                .switching_law()
+                .is_some_and(|l| l.is_discontinuous())
     }
 
     /// Runs the simulation; a run-time failure is an error.
@@ -602,6 +659,10 @@ where
             with_rate: controller.reads_unmatched_rate(),
             time_at: Cell::new(None),
         };
+        let treatment = self.discontinuities();
+        if treatment != Discontinuities::None {
+            return self.run_event_driven(&closed_loop, state0, treatment, rec, stats);
+        }
         let observe = |e: &Evaluation<T, C::State, N, M, P>| e.observed(actuator, bound, &names);
         let mut workspace = integrator.workspace::<Augmented<SVector<T, N>, C::State>>()?;
         let mut t = options.start;
@@ -687,6 +748,7 @@ where
                 input,
                 command,
                 exo,
+                equivalent: None,
             };
             o.check(bound, &names).map(|()| (o, rate))
         };
@@ -727,6 +789,7 @@ where
                     input,
                     command,
                     exo: w,
+                    equivalent: None,
                 };
                 o.check(bound, &names).map(|()| o)
             };
@@ -919,6 +982,7 @@ impl<T: Scalar, S, const N: usize, const M: usize, const P: usize> Evaluation<T,
             input,
             command,
             exo: self.exo,
+            equivalent: None,
         };
         o.check(bound, names).map(|()| o)
     }
@@ -934,6 +998,7 @@ struct Observation<T: Scalar, const N: usize, const M: usize, const P: usize> {
     input: SVector<T, M>,
     command: SVector<T, M>,
     exo: Exogenous<T, M, P>,
+    equivalent: Option<SVector<T, M>>,
 }
 
 impl<T: Scalar, const N: usize, const M: usize, const P: usize> Observation<T, N, M, P> {
@@ -952,6 +1017,7 @@ impl<T: Scalar, const N: usize, const M: usize, const P: usize> Observation<T, N
             command: self.command,
             matched: self.exo.matched,
             unmatched: self.exo.unmatched,
+            equivalent: self.equivalent,
         }
     }
 

@@ -118,6 +118,27 @@ impl<T: Scalar, const M: usize> SwitchingLaw<T, M> {
         self.gain.min()
     }
 
+    /// Whether φ jumps (sign, unit vector, the literal law): the laws whose closed loop is
+    /// a Filippov system (docs/method.md §17).
+    pub fn is_discontinuous(&self) -> bool {
+        matches!(
+            self.function,
+            SwitchingFunction::Sign
+                | SwitchingFunction::UnitVector
+                | SwitchingFunction::PaperLiteralSignOfS
+        )
+    }
+
+    /// The argument ψ the law acts on: ξ, or s for
+    /// [`SwitchingFunction::PaperLiteralSignOfS`]; u1 = −Γ φ(ψ).
+    #[inline]
+    pub fn argument(&self, xi: &SVector<T, M>, s: &SVector<T, M>) -> SVector<T, M> {
+        match self.function {
+            SwitchingFunction::PaperLiteralSignOfS => *s,
+            _ => *xi,
+        }
+    }
+
     /// u1 = −Γ φ(ξ); `s` is used only by [`SwitchingFunction::PaperLiteralSignOfS`].
     #[inline]
     pub fn apply(&self, xi: &SVector<T, M>, s: &SVector<T, M>) -> SVector<T, M> {

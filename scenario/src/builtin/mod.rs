@@ -232,3 +232,39 @@ switching_entry!(
     "the paper's printed [10], -Gamma sgn(s): diverges when DB < 0 (erratum E1)",
     SwitchingFunction::<f64>::PaperLiteralSignOfS
 );
+
+// ---------------------------------------------------------------- discontinuities
+
+macro_rules! discontinuities_entry {
+    ($name:literal, $summary:literal, $value:expr) => {
+        inventory::submit! {
+            PluginEntry {
+                kind: PluginKind::Discontinuities,
+                name: $name,
+                summary: $summary,
+                example: || serde_json::to_value($value),
+            }
+        }
+    };
+}
+
+discontinuities_entry!(
+    "auto",
+    "the default: filippov for an adaptive integrator (dopri5) with a continuous controller, none otherwise",
+    ismh::Discontinuities::Auto
+);
+discontinuities_entry!(
+    "none",
+    "brute force through every jump (fixed step: O(h) chattering; dopri5 collapses on a sign law)",
+    ismh::Discontinuities::None
+);
+discontinuities_entry!(
+    "events",
+    "switching-surface crossings located and switched exactly, signal jumps stepped to; a sliding motion ends the run (Zeno)",
+    ismh::Discontinuities::Events
+);
+discontinuities_entry!(
+    "filippov",
+    "events, and on the surfaces the ideal sliding motion with the equivalent control u_eq (docs/method.md §17)",
+    ismh::Discontinuities::Filippov
+);
