@@ -123,7 +123,10 @@ pub enum Error {
     /// Switching events accumulated (a Zeno point, docs/method.md §17.6): more than
     /// `count` events of the discontinuity treatment within `span` seconds.
     #[error(
-        "{count} switching events within {span:e} s up to t = {t} (last on {function}), state          = {state}: the switching accumulates here (a Zeno point); with `discontinuities =          \"events\"` this is a sliding motion — use \"filippov\" — otherwise use a          boundary-layer switching law or a sampled controller"
+        "{count} switching events within {span:e} s up to t = {t} (last on {function}), \
+         state = {state}: the switching accumulates here (a Zeno point); with \
+         `discontinuities = \"events\"` this is a sliding motion — use \"filippov\" — \
+         otherwise use a boundary-layer switching law or a sampled controller"
     )]
     Zeno {
         /// Simulation time of the last event.

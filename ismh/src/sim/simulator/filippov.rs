@@ -86,9 +86,12 @@ impl Discontinuities {
 }
 
 /// Events within this fraction of the run length count towards a Zeno point.
-const ZENO_SPAN: f64 = 1e-9;
+const ZENO_SPAN: f64 = 1e-6;
 /// More than this many events within [`ZENO_SPAN`] end the run (docs/method.md §17.6).
 const ZENO_COUNT: usize = 64;
+/// More events than this in one run end it as well, however they are spaced
+/// (docs/method.md §17.6): every run is bounded.
+const MAX_EVENTS: usize = 100_000;
 /// λ·(T − t0) of the stabilising term −λψ of the sliding motion \[17.4\].
 const STABILISATION: f64 = 100.0;
 /// The unit-vector law (codimension M ≥ 2) enters sliding when ‖ψ‖ falls to this
@@ -609,6 +612,11 @@ impl<T: Scalar> ZenoWatch<T> {
         self.seen += 1;
         self.seen > ZENO_COUNT && t - oldest <= self.span
     }
+
+    /// Whether the run has had more than [`MAX_EVENTS`] events.
+    fn exhausted(&self) -> bool {
+        self.seen > MAX_EVENTS
+    }
 }
 
 impl<T, Pl, C, I, Wm, Wu, const N: usize, const M: usize, const P: usize>
@@ -841,11 +849,17 @@ where
                         sw.modes.set(next);
                         mark_sliding(t, &next, &mut counts);
                         integrator.restart(&mut workspace);
-                        if zeno.accumulates(t) {
+                        let dense_events = zeno.accumulates(t);
+                        if dense_events || zeno.exhausted() {
+                            let (count, window) = if dense_events {
+                                (ZENO_COUNT, zeno.span)
+                            } else {
+                                (zeno.seen, t - t0)
+                            };
                             return Err(Error::Zeno {
                                 t: to_f64(t),
-                                count: ZENO_COUNT,
-                                span: to_f64(zeno.span),
+                                count,
+                                span: to_f64(window),
                                 function: format!("switching function ψ_{}", i + 1),
                                 state: state_text(&y.plant),
                             });
