@@ -75,6 +75,7 @@ pub use model::system::{channel_coupling, AffineSystem, LinearSystem};
 pub use params::{Build, Checked, Validate};
 pub use scalar::{lit, sgn, to_f64, Scalar};
 pub use sim::actuator::Actuator;
+pub use sim::chattering::{HighPassRms, CHATTER_CUTOFF_HZ, SETTLE_AFTER};
 pub use sim::controller::{ControlOutput, Controller, Exogenous};
 pub use sim::integrator::{integrate, Integrator, RightHandSide, StepStats};
 pub use sim::metrics::{ErrorMetrics, Metrics, MetricsAccumulator};

@@ -198,6 +198,10 @@ fn write_run_files(
     } else {
         metrics.insert("complete".into(), Value::Bool(true));
     }
+    metrics.insert(
+        "step_dependent".into(),
+        json!(ismh_scenario::dynrun::step_dependent_metrics(&run.naming)),
+    );
     let mut doc = Map::new();
     doc.insert(run.controller.clone(), Value::Object(metrics));
     let path = dir.join("metrics.json");

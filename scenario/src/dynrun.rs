@@ -31,9 +31,16 @@ pub struct MetricNaming {
     /// Unit of the sliding variable.
     #[serde(default)]
     pub sliding_unit: String,
+    /// Symbol of the sliding variable in figures (`s`; `σ` for Cao–Xu).
+    #[serde(default = "sliding_symbol")]
+    pub sliding_symbol: String,
     /// Unit of the command (e.g. `V`).
     #[serde(default)]
     pub command_unit: String,
+}
+
+fn sliding_symbol() -> String {
+    "s".into()
 }
 
 impl MetricNaming {
@@ -57,8 +64,10 @@ fn limit_label(limit: f64) -> String {
 
 /// The figures of merit of docs/method.md §9 as a JSON object with their standard names:
 /// `rms_x1, max_abs_x1, …, iae_x1, ise_x1, …, peak_voltage, energy_v2, time_over_10v,
-/// tv_voltage_per_s, sup_abs_s, rms_s, l2_gain, rhs_evals, steps_accepted,
-/// steps_rejected` (error, command and limit names from `naming`).
+/// tv_voltage_per_s, chatter_rms_voltage, chatter_rms_voltage_after_1s,
+/// peak_voltage_after_1s, energy_v2_after_1s, sup_abs_s, rms_s, l2_gain, rhs_evals,
+/// steps_accepted, steps_rejected` (error, command and limit names from `naming`). `tv_…_per_s` (9.3) is step-dependent ([`step_dependent_metrics`]); the
+/// `chatter_rms_…` pair (9.5) is not.
 pub fn metrics_map(m: &Metrics, naming: &MetricNaming) -> Map<String, Value> {
     let mut map = Map::new();
     let mut put = |k: String, v: Value| {
@@ -82,6 +91,17 @@ pub fn metrics_map(m: &Metrics, naming: &MetricNaming) -> Map<String, Value> {
         );
     }
     put(format!("tv_{cmd}_per_s"), m.command_variation_per_s.into());
+    put(format!("chatter_rms_{cmd}"), m.command_chatter_rms.into());
+    let after = format!("after_{}s", limit_label(ismh::SETTLE_AFTER));
+    put(
+        format!("chatter_rms_{cmd}_{after}"),
+        m.command_chatter_rms_settled.into(),
+    );
+    put(format!("peak_{cmd}_{after}"), m.peak_command_settled.into());
+    put(
+        format!("energy_{sym}2_{after}"),
+        m.command_energy_settled.into(),
+    );
     put("sup_abs_s".into(), m.sup_abs_sliding.into());
     put("rms_s".into(), m.rms_sliding.into());
     put("l2_gain".into(), m.l2_gain.into());
@@ -89,6 +109,14 @@ pub fn metrics_map(m: &Metrics, naming: &MetricNaming) -> Map<String, Value> {
     put("steps_accepted".into(), m.stats.steps_accepted.into());
     put("steps_rejected".into(), m.stats.steps_rejected.into());
     map
+}
+
+/// The keys of [`metrics_map`] whose values depend on the integration step rather than
+/// on the closed loop alone: the total variation of the command (9.3), which grows like
+/// 1/h for a sliding mode that chatters at the step (docs/method.md §9). `metrics.json`
+/// lists them under `step_dependent`.
+pub fn step_dependent_metrics(naming: &MetricNaming) -> Vec<String> {
+    vec![format!("tv_{}_per_s", naming.command)]
 }
 
 /// A finished run of any dimension: a table of samples plus the figures of merit.

@@ -672,6 +672,7 @@ impl Scenario {
                 limit: self.actuator.limit,
                 error_units,
                 sliding_unit,
+                sliding_symbol: self.controller.sliding_symbol().into(),
                 command_unit: self.actuator.unit.clone(),
             },
             observer,

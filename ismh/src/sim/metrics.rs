@@ -7,6 +7,7 @@ use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
 use crate::scalar::{to_f64, Scalar};
+use crate::sim::chattering::{HighPassRms, CHATTER_CUTOFF_HZ, SETTLE_AFTER};
 use crate::sim::integrator::StepStats;
 
 /// Per-component tracking-error figures.
@@ -33,10 +34,26 @@ pub struct Metrics {
     pub peak_command: f64,
     /// ∫ ‖v‖² dt.
     pub command_energy: f64,
+    /// sup ‖v‖∞ over t ≥ t0 + [`SETTLE_AFTER`], past the initial transient (`None` for
+    /// a shorter run).
+    #[serde(default)]
+    pub peak_command_settled: Option<f64>,
+    /// ∫ ‖v‖² dt over t ≥ t0 + [`SETTLE_AFTER`] (`None` for a shorter run).
+    #[serde(default)]
+    pub command_energy_settled: Option<f64>,
     /// Time during which some |vᵢ| exceeds the actuator limit (0 without a limit).
     pub time_over_limit: f64,
-    /// Chattering index: total variation of v over every control update, per second.
+    /// Chattering index: total variation of v over every control update, per second
+    /// (9.3). Step-dependent: for a sliding mode that chatters at the step it grows like
+    /// 1/h.
     pub command_variation_per_s: f64,
+    /// Step-independent chattering: RMS of v above [`CHATTER_CUTOFF_HZ`] over the whole
+    /// run (9.5).
+    #[serde(default)]
+    pub command_chatter_rms: f64,
+    /// The same over t ≥ t0 + [`SETTLE_AFTER`] (`None` for a shorter run).
+    #[serde(default)]
+    pub command_chatter_rms_settled: Option<f64>,
     /// sup ‖s‖∞ of the sliding variable.
     pub sup_abs_sliding: f64,
     /// (1/T ∫ ‖s‖² dt)^½.
@@ -81,6 +98,10 @@ pub struct MetricsAccumulator<T: Scalar, const N: usize, const M: usize> {
     sliding_sup: T,
     z_energy: T,
     w_energy: T,
+    chatter: HighPassRms<T, M>,
+    settle_from: T,
+    peak_settled: T,
+    energy_settled: T,
 }
 
 impl<T: Scalar, const N: usize, const M: usize> MetricsAccumulator<T, N, M> {
@@ -103,6 +124,10 @@ impl<T: Scalar, const N: usize, const M: usize> MetricsAccumulator<T, N, M> {
             sliding_sup: T::zero(),
             z_energy: T::zero(),
             w_energy: T::zero(),
+            chatter: HighPassRms::new(t0, CHATTER_CUTOFF_HZ, SETTLE_AFTER),
+            settle_from: t0 + crate::scalar::lit(SETTLE_AFTER),
+            peak_settled: T::zero(),
+            energy_settled: T::zero(),
         }
     }
 
@@ -132,12 +157,20 @@ impl<T: Scalar, const N: usize, const M: usize> MetricsAccumulator<T, N, M> {
         self.max_abs = self.max_abs.zip_map(error, |m, e| m.max(e.abs()));
         self.peak_command = self.peak_command.max(command_abs);
         self.sliding_sup = self.sliding_sup.max(sliding.amax());
+        self.chatter.record(t, command);
+        if t >= self.settle_from {
+            self.peak_settled = self.peak_settled.max(command_abs);
+        }
         if let Some(prev) = self.last {
             let dt = t - prev.t;
             let half = dt * crate::scalar::lit(0.5);
             self.iae += (prev.error.abs() + error.abs()) * half;
             self.ise += (prev.error.component_mul(&prev.error) + error.component_mul(error)) * half;
-            self.command_energy += (prev.command_sq + point.command_sq) * half;
+            let energy = (prev.command_sq + point.command_sq) * half;
+            self.command_energy += energy;
+            if prev.t >= self.settle_from {
+                self.energy_settled += energy;
+            }
             self.sliding_sq += (prev.sliding_sq + point.sliding_sq) * half;
             self.z_energy += (prev.z_sq + point.z_sq) * half;
             self.w_energy += (prev.w_sq + point.w_sq) * half;
@@ -163,6 +196,10 @@ impl<T: Scalar, const N: usize, const M: usize> MetricsAccumulator<T, N, M> {
             }
         };
         let w = to_f64(self.w_energy);
+        let (chatter, chatter_settled) = self.chatter.rms();
+        // The settled figures exist only for a run that reached t0 + SETTLE_AFTER.
+        let reached = self.last.is_some_and(|p| p.t > self.settle_from);
+        let settled = |v: f64| reached.then_some(v);
         Metrics {
             duration,
             errors: (0..N)
@@ -175,8 +212,12 @@ impl<T: Scalar, const N: usize, const M: usize> MetricsAccumulator<T, N, M> {
                 .collect(),
             peak_command: to_f64(self.peak_command),
             command_energy: to_f64(self.command_energy),
+            peak_command_settled: settled(to_f64(self.peak_settled)),
+            command_energy_settled: settled(to_f64(self.energy_settled)),
             time_over_limit: to_f64(self.time_over),
             command_variation_per_s: per_second(self.variation),
+            command_chatter_rms: chatter,
+            command_chatter_rms_settled: settled(chatter_settled),
             sup_abs_sliding: to_f64(self.sliding_sup),
             rms_sliding: per_second(self.sliding_sq).sqrt(),
             output_energy: to_f64(self.z_energy),
@@ -222,6 +263,28 @@ mod tests {
         assert_eq!(m.command_variation_per_s, 0.0);
         // z = e, w = sin: the gain is exactly 1.
         assert!((m.l2_gain - 1.0).abs() < 1e-9);
+    }
+
+    /// The settled figures count only t ≥ t0 + 1 s: a command 5 for t < 1 s and 2 after
+    /// has peak 2 and energy 4·(T − 1) there, against peak 5 and 25 + 4(T − 1) (up to
+    /// the one step of the jump) on the whole run.
+    #[test]
+    fn settled_figures_leave_out_the_first_second() {
+        let mut acc = MetricsAccumulator::<f64, 1, 1>::new(0.0, None, 1.0);
+        let z = Vector1::zeros();
+        let h = 1e-3;
+        for k in 0..=3000 {
+            let t = k as f64 * h;
+            let v = if t < 1.0 { 5.0 } else { 2.0 };
+            acc.record(t, &z, &Vector1::new(v), &z, &z, &z);
+        }
+        let m = acc.finish(StepStats::default());
+        assert_eq!((m.peak_command, m.peak_command_settled), (5.0, Some(2.0)));
+        let energy = m.command_energy_settled.unwrap();
+        assert!((energy - 4.0 * 2.0).abs() < 4.0 * h + 1e-9);
+        assert!((m.command_energy - (25.0 + 8.0)).abs() < 21.0 * h);
+        // The jump at 1 s is the only high-frequency content; it is past by 3 s.
+        assert!(m.command_chatter_rms > 0.0 && m.command_chatter_rms_settled.unwrap() < 0.1);
     }
 
     #[test]

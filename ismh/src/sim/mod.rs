@@ -3,6 +3,7 @@
 //! and the closed-loop simulator.
 
 pub mod actuator;
+pub mod chattering;
 pub mod controller;
 pub mod integrator;
 pub mod metrics;

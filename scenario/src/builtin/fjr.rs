@@ -114,6 +114,7 @@ pub fn fjr_naming() -> MetricNaming {
         limit: Some(10.0),
         error_units: vec![s("rad"), s("rad/s"), s("rad"), s("rad/s")],
         sliding_unit: s("rad/s"),
+        sliding_symbol: s("s"),
         command_unit: s("V"),
     }
 }
