@@ -116,3 +116,42 @@ fn embedded_scenarios_are_the_shipped_files() {
         );
     }
 }
+
+/// Simulation 2 with Cao–Xu and the 10 V limit enforced (docs/method.md §2): with the
+/// integral of [9] σ integrates the clipped input and winds up (2.6); with the anti-windup
+/// integral (2.7) ṡ = DB(u1 + w_m) + DB⊥w_u again, ρ = 7 satisfies the gain condition and σ
+/// stays in the O(h) band of the unlimited run. Without a saturating actuator anti-windup
+/// is refused.
+#[test]
+fn anti_windup_keeps_the_sliding_mode_under_saturation() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper_sim2_cao_xu.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let run = |extra: &[(&str, toml::Value)]| {
+        let mut overrides = vec![("simulation.end", toml::Value::Float(0.5))];
+        overrides.extend_from_slice(extra);
+        let s = Scenario::parse_toml_with(&text, &path, &overrides).unwrap();
+        s.run(None)
+    };
+    let saturate = ("actuator.saturate", toml::Value::Boolean(true));
+    let aw = (
+        "controller.anti_windup",
+        toml::Value::String("applied_input".into()),
+    );
+    let sup = |r: &ismh_suite::scenario::dynrun::DynRun| r.metrics.sup_abs_sliding;
+    let free = run(&[]).unwrap();
+    let windup = run(std::slice::from_ref(&saturate)).unwrap();
+    let fixed = run(&[saturate, aw.clone()]).unwrap();
+    // The limit is reached (the initial spike of this run is far above 10 V) and, where
+    // enforced, holds.
+    assert!(free.metrics.time_over_limit > 0.0 && free.metrics.peak_command > 10.0);
+    for r in [&windup, &fixed] {
+        assert!(r.metrics.peak_command <= 10.0 + 1e-9);
+    }
+    // O(h) band: h (ρ + W_m + W_u)/|DB| with DB = −1/J, h = 1e-5.
+    let band = 1e-5 * (7.0 + 2.0) / 0.02;
+    assert!(sup(&free) < band, "unlimited: {}", sup(&free));
+    assert!(sup(&fixed) < band, "anti-windup: {}", sup(&fixed));
+    assert!(sup(&windup) > 100.0 * band, "windup: {}", sup(&windup));
+    let refused = run(&[aw]).unwrap_err().to_string();
+    assert!(refused.contains("actuator.saturate = true"), "{refused}");
+}

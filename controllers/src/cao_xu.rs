@@ -24,7 +24,7 @@ use crate::backstepping::{
 };
 use crate::conditions::{ism_conditions, PaperForm};
 use crate::ismh_fjr::rotor_velocity_surface;
-use crate::sliding::FjrSlidingController;
+use crate::sliding::{AntiWindup, FjrSlidingController};
 
 /// The Cao–Xu controller: a [`FjrSlidingController`] with no nominal feedback.
 pub type CaoXuFjr<T, R> = FjrSlidingController<T, R, ZeroFeedback>;
@@ -65,6 +65,11 @@ pub struct CaoXuFjrParams<T> {
     /// Surface matrix D (default (0 0 0 1)).
     #[serde(default = "rotor_velocity_surface")]
     pub surface: [T; 4],
+    /// What the surface integral integrates under actuator saturation (default: the
+    /// commanded u0 of \[9\]; docs/method.md §2, (2.7)). Applied where the actuator is
+    /// known: by a scenario run, or by [`FjrSlidingController::with_anti_windup`].
+    #[serde(default)]
+    pub anti_windup: AntiWindup,
 }
 
 impl<T: Scalar> CaoXuFjrParams<T> {
@@ -89,6 +94,7 @@ impl<T: Scalar> CaoXuFjrParams<T> {
             switching: SwitchingFunction::UnitVector,
             derivatives: DerivativeModel::Nominal,
             surface: rotor_velocity_surface(),
+            anti_windup: AntiWindup::None,
         }
     }
 

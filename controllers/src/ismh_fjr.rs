@@ -23,7 +23,7 @@ use crate::backstepping::{
     FjrErrorSystem,
 };
 use crate::conditions::{ism_conditions, PaperForm};
-use crate::sliding::FjrSlidingController;
+use crate::sliding::{AntiWindup, FjrSlidingController};
 
 /// The iSMH controller: a [`FjrSlidingController`] with the nonlinear H∞ nominal law.
 pub type IsmhFjr<T, R> = FjrSlidingController<T, R, NonlinearHInf<T, QuadraticStorage<T, 4>>>;
@@ -96,6 +96,11 @@ pub struct IsmhFjrParams<T> {
     /// Surface matrix D (default (0 0 0 1) \[37\]).
     #[serde(default = "rotor_velocity_surface")]
     pub surface: [T; 4],
+    /// What the surface integral integrates under actuator saturation (default: the
+    /// commanded u0 of \[9\]; docs/method.md §2, (2.7)). Applied where the actuator is
+    /// known: by a scenario run, or by [`FjrSlidingController::with_anti_windup`].
+    #[serde(default)]
+    pub anti_windup: AntiWindup,
 }
 
 impl<T: Scalar> IsmhFjrParams<T> {
@@ -137,6 +142,7 @@ impl<T: Scalar> IsmhFjrParams<T> {
             derivatives: DerivativeModel::Nominal,
             hinf_from: None,
             surface: rotor_velocity_surface(),
+            anti_windup: AntiWindup::None,
         }
     }
 

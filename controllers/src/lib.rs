@@ -47,7 +47,7 @@ pub use backstepping::{
 pub use cao_xu::{CaoXuFjr, CaoXuFjrParams};
 pub use certificate::{CertificateTest, FjrCertificate, GammaSearch};
 pub use ismh_fjr::{IsmhFjr, IsmhFjrParams};
-pub use sliding::FjrSlidingController;
+pub use sliding::{AntiWindup, FjrSlidingController};
 
 pub use arm::{IsmhArm, IsmhArmParams};
 pub use cart_pole::{IsmhCartPole, IsmhCartPoleParams};

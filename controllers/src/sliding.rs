@@ -7,14 +7,34 @@
 //! s   = D(x − x(t0)) − ζ,  ζ̇ = D(f + B u0)  u1 = −Γ φ((DB)ᵀ s)     [9], [10] (E1)
 //! τ   = k(θ − q) + k_df x4 + k_pf x3 + J θ̈_d + u0 + u1             [31]
 //! ```
+//!
+//! With [`AntiWindup::AppliedInput`] and a saturating actuator the integral takes the
+//! clipped part δ = τ_applied − τ into u0 (docs/method.md §2, (2.7)):
+//! ζ̇ = D(f + B(u0 + δ)), so that s keeps measuring the disturbance, not the saturation.
 
 use ismh::{
-    ControlOutput, Controller, Exogenous, HInfController, IntegralSlidingSurface, LinearSystem,
-    Reference, Scalar, SlidingSurface, SwitchingLaw,
+    Actuator, ControlOutput, Controller, Error, Exogenous, HInfController, IntegralSlidingSurface,
+    LinearSystem, Reference, Result, Scalar, SlidingSurface, SwitchingLaw,
 };
 use nalgebra::{SMatrix, SVector, Vector1};
+use serde::{Deserialize, Serialize};
 
 use crate::backstepping::{Backstepping, DerivativeModel};
+
+/// What the integral of the sliding surface integrates when the actuator clips the
+/// input (docs/method.md §2, (2.6)–(2.7)); a scenario's `controller.anti_windup`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AntiWindup {
+    /// ζ̇ = D(f + B u0), the commanded nominal input of \[9\]: under saturation s also
+    /// integrates the clipped part of the input (2.6), and winds up.
+    #[default]
+    None,
+    /// ζ̇ = D(f + B(u0 + δ)) with δ = u_applied − (u0 + u1) the clipped part (2.7): s
+    /// measures the disturbance alone, as without a limit. Needs a saturating actuator
+    /// (`actuator.saturate = true` with `actuator.limit`).
+    AppliedInput,
+}
 
 /// A sliding-mode tracking controller for the flexible-joint robot, generic over the
 /// reference `R` and the nominal feedback `H`.
@@ -32,6 +52,9 @@ pub struct FjrSlidingController<T: Scalar, R, H> {
     nominal: H,
     nominal_from: Option<T>,
     reference: R,
+    /// The saturating actuator whose clipped part the surface integral takes into u0
+    /// ([`AntiWindup::AppliedInput`]); `None` for the integral of \[9\] as printed.
+    anti_windup: Option<Actuator<T>>,
     /// The linear algebra of u0, ξ and ζ̇ on the error system, formed from the parts
     /// by [`FjrSlidingController::new`].
     compiled: Compiled<T>,
@@ -91,7 +114,36 @@ impl<T: Scalar, R, H: HInfController<T, 4, 1>> FjrSlidingController<T, R, H> {
             nominal,
             nominal_from,
             reference,
+            anti_windup: None,
         }
+    }
+
+    /// The same controller with the surface integral chosen by `anti_windup` for the
+    /// plant's `actuator` (docs/method.md §2, (2.7)).
+    ///
+    /// # Errors
+    /// [`Error::Config`] for [`AntiWindup::AppliedInput`] with an actuator that does not
+    /// saturate: nothing is clipped, so there is nothing to wind up.
+    pub fn with_anti_windup(
+        mut self,
+        anti_windup: AntiWindup,
+        actuator: &Actuator<T>,
+    ) -> Result<Self> {
+        self.anti_windup = match anti_windup {
+            AntiWindup::None => None,
+            AntiWindup::AppliedInput => {
+                if !(actuator.saturate && actuator.limit.is_some()) {
+                    return Err(Error::Config(
+                        "controller.anti_windup = \"applied_input\" needs a saturating \
+                         actuator: set actuator.saturate = true and actuator.limit, or drop \
+                         anti_windup (docs/method.md §2)"
+                            .into(),
+                    ));
+                }
+                Some(actuator.clone())
+            }
+        };
+        Ok(self)
     }
 }
 
@@ -129,6 +181,12 @@ impl<T: Scalar, R, H> FjrSlidingController<T, R, H> {
     /// The link reference q_d.
     pub fn reference(&self) -> &R {
         &self.reference
+    }
+
+    /// The saturating actuator the surface integral accounts for, if any
+    /// ([`Self::with_anti_windup`]).
+    pub fn anti_windup(&self) -> Option<&Actuator<T>> {
+        self.anti_windup.as_ref()
     }
 }
 
@@ -194,7 +252,15 @@ where
         let xi = c.db.transpose() * s;
         let u1 = self.switching.apply(&xi, &s);
         let tau = self.backstepping.nominal_torque(x, &e) + u0[0] + u1[0];
-        let rate = c.da * e.x + c.db * u0;
+        let rate = match &self.anti_windup {
+            None => c.da * e.x + c.db * u0,
+            Some(actuator) => {
+                // δ = τ_applied − τ, the part the actuator clips (2.7).
+                let requested = Vector1::new(tau);
+                let (applied, _) = actuator.apply(&requested);
+                c.da * e.x + c.db * (u0 + (applied - requested))
+            }
+        };
         (
             ControlOutput {
                 input: Vector1::new(tau),
@@ -281,6 +347,65 @@ mod tests {
             &exo,
         );
         assert_eq!(out.nominal, Vector1::new(0.0));
+    }
+
+    /// The anti-windup integral (2.7) is the integral of [9] plus DB·δ, δ the part the
+    /// actuator clips: identical where nothing is clipped, and refused for an actuator
+    /// that never clips.
+    #[test]
+    fn anti_windup_adds_the_clipped_part_to_the_integral() {
+        use ismh_plants::flexible_joint::motor_actuator;
+        let plain = IsmhFjrParams::<f64>::paper_sim1()
+            .build(SineReference::paper())
+            .unwrap();
+        let limited = motor_actuator(0.119, 100.0, Some(10.0), true);
+        let aw = plain
+            .clone()
+            .with_anti_windup(AntiWindup::AppliedInput, &limited)
+            .unwrap();
+        let exo = Exogenous {
+            matched: Vector1::new(1.0),
+            unmatched: Vector1::new(0.3),
+            unmatched_rate: Vector1::new(0.0),
+        };
+        let x0 = Vector4::zeros();
+        let zeta = Vector1::new(0.01);
+        let db = plain
+            .surface()
+            .db(&plain.backstepping().error_system, &x0, 0.0);
+        let tau_max = 10.0 * 11.9;
+        let mut clipped = 0;
+        for x in [
+            Vector4::new(0.001, 0.0, 0.0, 0.0),
+            Vector4::new(0.3, -0.2, 0.1, 0.5),
+            Vector4::new(-1.0, 2.0, 0.7, -3.0),
+        ] {
+            let (out, rate) = plain.evaluate(&x0, 0.7, &x, &zeta, &exo);
+            let (out_aw, rate_aw) = aw.evaluate(&x0, 0.7, &x, &zeta, &exo);
+            assert_eq!(out, out_aw, "the control itself does not change");
+            let tau = out.input[0];
+            let delta = tau.clamp(-tau_max, tau_max) - tau;
+            if delta == 0.0 {
+                assert_eq!(rate, rate_aw, "nothing clipped: (2.7) is (2.1)");
+            } else {
+                clipped += 1;
+                let expected = rate[0] + db[(0, 0)] * delta;
+                assert!((rate_aw[0] - expected).abs() <= 1e-9 * expected.abs().max(1.0));
+            }
+        }
+        assert!(clipped > 0, "a state far from the reference saturates");
+        let unlimited = motor_actuator(0.119, 100.0, Some(10.0), false);
+        let e = plain
+            .clone()
+            .with_anti_windup(AntiWindup::AppliedInput, &unlimited)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("actuator.saturate = true"), "{e}");
+        assert!(plain
+            .with_anti_windup(AntiWindup::None, &unlimited)
+            .unwrap()
+            .anti_windup()
+            .is_none());
     }
 
     /// The run's state is not in the controller: one built controller serves two runs at

@@ -83,7 +83,11 @@ macro_rules! fjr_tracking_plugin {
                     plant: Box<dyn Any + Send>,
                     setup: RunSetup<'_>,
                 ) -> Result<DynRun> {
-                    let controller = self.build(reference_for(&setup, $name)?)?;
+                    // The surface integral under saturation needs the actuator, which
+                    // the run knows (docs/method.md §2, (2.7)).
+                    let controller = self
+                        .build(reference_for(&setup, $name)?)?
+                        .with_anti_windup(self.anti_windup, &setup.options.actuator)?;
                     simulate_static(plant, controller, setup)
                 }
             }
