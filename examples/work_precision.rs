@@ -297,6 +297,9 @@ fn plot(dir: &Path, problem: &str, title: &str, points: &[Point]) -> Result<(), 
                 traces,
                 limits: Vec::new(),
                 shade_before: None,
+                x_range: None,
+                y_from: None,
+                palette_from: 0,
             }],
         };
         let written = write_figure(&dir.join(format!("{problem}_{suffix}")), &figure)?;

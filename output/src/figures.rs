@@ -60,10 +60,39 @@ fn columns(l: &Labelled<'_>) -> Columns {
 pub enum Quantity {
     /// Tracking-error component `i` (x1 is 0).
     Error(usize),
-    /// The sliding variable s (σ for Cao–Xu).
+    /// The sliding variable (each run's symbol: s, or σ for Cao–Xu).
     Sliding,
     /// The actuator command (with its limit drawn).
     Command,
+}
+
+/// The title and y label of a sliding-variable panel, true to the runs drawn: one
+/// symbol when they share it, else each run's symbol with its label.
+fn sliding_texts(cols: &[Columns]) -> (String, String) {
+    let unit = cols
+        .first()
+        .map(|c| c.naming.sliding_unit.clone())
+        .unwrap_or_default();
+    let symbols: Vec<&str> = cols
+        .iter()
+        .map(|c| c.naming.sliding_symbol.as_str())
+        .collect();
+    match symbols.split_first() {
+        Some((one, rest)) if rest.iter().all(|s| s == one) => (
+            format!("Sliding variable {one}"),
+            MetricNaming::label(one, &unit),
+        ),
+        _ => {
+            let each: Vec<String> = cols
+                .iter()
+                .map(|c| format!("{} for {}", c.naming.sliding_symbol, c.label))
+                .collect();
+            (
+                format!("Sliding variables ({})", each.join(", ")),
+                MetricNaming::label(&symbols.join(", "), &unit),
+            )
+        }
+    }
 }
 
 /// Writes `<stem>.svg/png` with one panel per quantity, every run overlaid in each.
@@ -96,10 +125,7 @@ pub fn write_overlay(
                     MetricNaming::label(name, unit),
                 )
             }
-            Quantity::Sliding => (
-                "Sliding variable (s for iSMH, σ for Cao–Xu)".to_string(),
-                MetricNaming::label("s", &first.naming.sliding_unit),
-            ),
+            Quantity::Sliding => sliding_texts(&cols),
             Quantity::Command => (
                 format!("Actuator {}", first.naming.command),
                 MetricNaming::label(&first.naming.command, &first.naming.command_unit),
@@ -132,6 +158,9 @@ pub fn write_overlay(
                 _ => Vec::new(),
             },
             shade_before,
+            x_range: None,
+            y_from: None,
+            palette_from: 0,
         })
         .collect();
     write_figure(

@@ -55,6 +55,16 @@ pub struct Panel<'a> {
     pub limits: Vec<f64>,
     /// Shades the region `t < value` lightly, with a legend entry.
     pub shade_before: Option<f64>,
+    /// This panel's own time range (a zoom) instead of the figure's common one; samples
+    /// outside it are not drawn.
+    pub x_range: Option<(f64, f64)>,
+    /// Take the y-range from the samples at `t ≥ value` only (e.g. past an initial
+    /// spike); earlier samples beyond it are drawn clipped at the panel's edge, and the
+    /// title says how far they reach.
+    pub y_from: Option<f64>,
+    /// The palette colour of the first trace (0 = blue, 1 = orange-red, …), so that a
+    /// run keeps its colour in panels that show it alone.
+    pub palette_from: usize,
 }
 
 /// A figure: a title, the common x-axis label and the stacked panels.
@@ -120,6 +130,8 @@ const BOTTOM_MARGIN_PX: u32 = 10;
 /// Upper bound (approximately) on the points drawn per trace.
 pub const MAX_POINTS_PER_TRACE: usize = 4000;
 
+/// Panel titles up to this many characters are drawn at full size (20 px).
+const TITLE_CHARS: u32 = 95;
 /// Requested number of x-axis ticks per panel.
 const X_TICKS: usize = 12;
 /// Requested number of y-axis ticks per panel.
@@ -254,6 +266,8 @@ struct PreparedPanel {
     /// End of the shaded region and its legend label.
     shade: Option<(f64, String)>,
     y_range: (f64, f64),
+    /// The panel's own time range, if it has one.
+    x_range: Option<(f64, f64)>,
     legend: SeriesLabelPosition,
 }
 
@@ -316,6 +330,30 @@ fn decimate(t: &[f64], y: &[f64], max_points: usize) -> Vec<Vec<(f64, f64)>> {
         segments.push(current);
     }
     segments
+}
+
+/// The samples with t in `range` (all of them without one).
+fn within<'a>(t: &'a [f64], y: &'a [f64], range: Option<(f64, f64)>) -> (&'a [f64], &'a [f64]) {
+    let n = t.len().min(y.len());
+    let (t, y) = (&t[..n], &y[..n]);
+    match range {
+        Some((lo, hi)) => {
+            let a = t.partition_point(|v| *v < lo);
+            let b = t.partition_point(|v| *v <= hi).max(a);
+            (&t[a..b], &y[a..b])
+        }
+        None => (t, y),
+    }
+}
+
+/// Four significant digits, for values quoted in a title.
+fn short(v: f64) -> String {
+    if v != 0.0 && (v.abs() >= 1e4 || v.abs() < 1e-3) {
+        format!("{v:.3e}")
+    } else {
+        let decimals = (3.0 - v.abs().max(1e-300).log10().floor()).clamp(0.0, 6.0) as usize;
+        trim_zeros(&format!("{v:.decimals$}")).to_string()
+    }
 }
 
 /// Min and max of an iterator of finite values, if any.
@@ -464,7 +502,8 @@ fn prepare(figure: &Figure) -> PreparedFigure {
             .iter()
             .enumerate()
             .map(|(k, tr)| {
-                let segments = decimate(tr.t, tr.y, MAX_POINTS_PER_TRACE);
+                let (t, y) = within(tr.t, tr.y, panel.x_range);
+                let segments = decimate(t, y, MAX_POINTS_PER_TRACE);
                 let label = if segments.is_empty() {
                     format!("{} (no data)", tr.label)
                 } else {
@@ -472,14 +511,16 @@ fn prepare(figure: &Figure) -> PreparedFigure {
                 };
                 PreparedTrace {
                     label,
-                    color: PALETTE[k % PALETTE.len()],
+                    color: PALETTE[(k + panel.palette_from) % PALETTE.len()],
                     segments,
                 }
             })
             .collect();
         let points = || traces.iter().flat_map(|t| t.segments.iter().flatten());
         let t_range = min_max(points().map(|p| p.0));
-        let y_data = min_max(points().map(|p| p.1));
+        let y_from = panel.y_from.unwrap_or(f64::NEG_INFINITY);
+        let y_data = min_max(points().filter(|p| p.0 >= y_from).map(|p| p.1))
+            .or_else(|| min_max(points().map(|p| p.1)));
         let max_abs = y_data.map_or(0.0, |(lo, hi)| lo.abs().max(hi.abs()));
 
         let mut shown = Vec::new();
@@ -499,6 +540,26 @@ fn prepare(figure: &Figure) -> PreparedFigure {
         );
         let y_range = padded(y_all, (-1.0, 1.0));
         let mut title = panel.title.to_string();
+        // What the range leaves out before `y_from`: clipped, and said in the title.
+        let early = min_max(points().filter(|p| p.0 < y_from).map(|p| p.1));
+        if let Some((lo, hi)) = early {
+            let beyond: Vec<f64> = [lo, hi]
+                .into_iter()
+                .filter(|v| *v < y_range.0 || *v > y_range.1)
+                .collect();
+            if let Some(extreme) = beyond
+                .iter()
+                .copied()
+                .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+            {
+                let _ = write!(
+                    title,
+                    " (t < {} s: to {}, off scale)",
+                    num(y_from),
+                    short(extreme)
+                );
+            }
+        }
         if !off_scale.is_empty() {
             let _ = write!(title, " (limit {} off scale)", describe_limits(&off_scale));
         }
@@ -516,17 +577,27 @@ fn prepare(figure: &Figure) -> PreparedFigure {
                 limit_label,
                 shade,
                 y_range,
+                x_range: panel.x_range,
                 legend: SeriesLabelPosition::UpperRight,
             },
-            t_range,
+            panel.x_range.or(t_range),
         ));
     }
     let t_all = min_max(
         panels
             .iter()
+            .filter(|(p, _)| p.x_range.is_none())
             .filter_map(|(_, r)| *r)
             .flat_map(|(lo, hi)| [lo, hi]),
-    );
+    )
+    .or_else(|| {
+        min_max(
+            panels
+                .iter()
+                .filter_map(|(_, r)| *r)
+                .flat_map(|(lo, hi)| [lo, hi]),
+        )
+    });
     let x_range = match t_all {
         Some((lo, hi)) if hi > lo => (lo, hi),
         other => padded(other, (0.0, 1.0)),
@@ -547,7 +618,13 @@ fn prepare(figure: &Figure) -> PreparedFigure {
             let rows = f64::from(u32::try_from(labels.len()).unwrap_or(20));
             let box_w = ((len * 8.5 + 50.0) / 1050.0).min(0.5);
             let box_h = ((rows * 20.0 + 20.0) / 230.0).min(0.9);
-            p.legend = legend_corner(&p.traces, x_range, p.y_range, box_w, box_h);
+            p.legend = legend_corner(
+                &p.traces,
+                p.x_range.unwrap_or(x_range),
+                p.y_range,
+                box_w,
+                box_h,
+            );
             p
         })
         .collect();
@@ -602,12 +679,20 @@ fn draw_panel<DB: DrawingBackend>(
     fig: &PreparedFigure,
     split_paths: bool,
 ) -> DrawResult<DB> {
-    let (x0, x1) = fig.x_range;
+    let x_range = panel.x_range.unwrap_or(fig.x_range);
+    let (x0, x1) = x_range;
     let (y0, y1) = panel.y_range;
-    let x_fmt = tick_format(fig.x_range, X_TICKS);
+    let x_fmt = tick_format(x_range, X_TICKS);
     let y_fmt = tick_format(panel.y_range, Y_TICKS);
+    // Long titles get a smaller font so that they fit the width.
+    let chars = u32::try_from(panel.title.chars().count()).unwrap_or(u32::MAX);
+    let caption = if chars <= TITLE_CHARS {
+        20
+    } else {
+        (20 * TITLE_CHARS / chars).max(12)
+    };
     let mut chart = ChartBuilder::on(area)
-        .caption(&panel.title, (FONT, 20))
+        .caption(&panel.title, (FONT, caption))
         .margin_left(10)
         .margin_right(25)
         .margin_top(5)
@@ -649,7 +734,12 @@ fn draw_panel<DB: DrawingBackend>(
         let color = trace.color;
         let style = ShapeStyle::from(&color).stroke_width(2);
         let mut labelled = false;
-        for seg in &trace.segments {
+        let clipped: Vec<Vec<(f64, f64)>> = trace
+            .segments
+            .iter()
+            .map(|seg| seg.iter().map(|&(t, y)| (t, y.clamp(y0, y1))).collect())
+            .collect();
+        for seg in &clipped {
             let anno = if seg.len() == 1 {
                 chart.draw_series(seg.iter().map(|&p| Circle::new(p, 2, color.filled())))?
             } else if split_paths {
@@ -824,6 +914,9 @@ mod tests {
                     ],
                     limits: vec![],
                     shade_before: None,
+                    x_range: None,
+                    y_from: None,
+                    palette_from: 0,
                 },
                 Panel {
                     title: "Control voltage u",
@@ -835,6 +928,9 @@ mod tests {
                     }],
                     limits: vec![10.0, -10.0],
                     shade_before: Some(2.5),
+                    x_range: None,
+                    y_from: None,
+                    palette_from: 0,
                 },
                 Panel {
                     title: "Sliding variable s",
@@ -853,6 +949,9 @@ mod tests {
                     ],
                     limits: vec![10.0, -10.0],
                     shade_before: None,
+                    x_range: None,
+                    y_from: None,
+                    palette_from: 0,
                 },
             ],
         }
@@ -983,6 +1082,9 @@ mod tests {
                     }],
                     limits: vec![],
                     shade_before: Some(-5.0),
+                    x_range: None,
+                    y_from: None,
+                    palette_from: 0,
                 },
                 Panel {
                     title: "nothing",
@@ -990,6 +1092,9 @@ mod tests {
                     traces: vec![],
                     limits: vec![1.0],
                     shade_before: None,
+                    x_range: None,
+                    y_from: None,
+                    palette_from: 0,
                 },
             ],
         };
@@ -1051,6 +1156,9 @@ mod tests {
                     ],
                     limits: vec![],
                     shade_before: Some(2.5),
+                    x_range: None,
+                    y_from: None,
+                    palette_from: 0,
                 },
                 Panel {
                     title: "Control voltage",
@@ -1062,6 +1170,9 @@ mod tests {
                     }],
                     limits: vec![10.0, -10.0],
                     shade_before: Some(2.5),
+                    x_range: None,
+                    y_from: None,
+                    palette_from: 0,
                 },
                 Panel {
                     title: "Sliding variable",
@@ -1073,6 +1184,9 @@ mod tests {
                     }],
                     limits: vec![10.0, -10.0],
                     shade_before: Some(2.5),
+                    x_range: None,
+                    y_from: None,
+                    palette_from: 0,
                 },
             ],
         };

@@ -180,6 +180,9 @@ pub fn write_summary(dir: &Path, records: &[RunRecord]) -> Result<Vec<PathBuf>> 
                 traces,
                 limits: Vec::new(),
                 shade_before: None,
+                x_range: None,
+                y_from: None,
+                palette_from: 0,
             }],
         };
         files.extend(
