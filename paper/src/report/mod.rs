@@ -18,6 +18,7 @@ use ismh_scenario::{CliError, IoAction, Result};
 
 use crate::certify::{certify, CertifyOptions, ScenarioCertificate};
 
+mod claims;
 mod figures;
 mod numbers;
 mod runs;
@@ -59,7 +60,9 @@ pub fn reproduce(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<PathBu
     sections::write_figures_3_to_6(&mut md, &figures);
     sections::write_figure7(&mut md, &study, &figures);
     sections::write_merit(&mut md, &study);
-    sections::write_claims(&mut md, &study);
+    claims::write_claims(&mut md, &study);
+    sections::write_limit_effect(&mut md, &study);
+    sections::write_step_study(&mut md, &study);
     sections::write_errata(&mut md, &study, &figures);
     sections::write_e8(&mut md, &study, &certificates);
     sections::write_certificates(&mut md, &certificates, simulated);

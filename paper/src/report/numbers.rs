@@ -13,6 +13,10 @@ pub(super) struct WindowStats {
     pub(super) max_abs: f64,
     /// Total variation per second (sum of |Δy| over the span of the samples).
     pub(super) tv_per_s: f64,
+    /// Mean of the samples.
+    pub(super) mean: f64,
+    /// Time from the first to the last sample.
+    pub(super) span: f64,
 }
 
 impl WindowStats {
@@ -20,6 +24,8 @@ impl WindowStats {
         rms: f64::NAN,
         max_abs: f64::NAN,
         tv_per_s: f64::NAN,
+        mean: f64::NAN,
+        span: f64::NAN,
     };
 }
 
@@ -39,6 +45,7 @@ pub(super) fn window(run: &DynRun, column: &str, a: f64, b: f64) -> WindowStats 
     }
     let n = pts.len() as f64;
     let rms = (pts.iter().map(|(_, y)| y * y).sum::<f64>() / n).sqrt();
+    let mean = pts.iter().map(|(_, y)| y).sum::<f64>() / n;
     let max_abs = pts.iter().fold(0.0_f64, |m, (_, y)| m.max(y.abs()));
     let tv = pts.windows(2).map(|w| (w[1].1 - w[0].1).abs()).sum::<f64>();
     let span = pts[pts.len() - 1].0 - pts[0].0;
@@ -46,6 +53,8 @@ pub(super) fn window(run: &DynRun, column: &str, a: f64, b: f64) -> WindowStats 
         rms,
         max_abs,
         tv_per_s: if span > 0.0 { tv / span } else { f64::NAN },
+        mean,
+        span,
     }
 }
 
@@ -55,25 +64,6 @@ pub(super) fn metric(run: &DynRun, key: &str) -> f64 {
         .get(key)
         .and_then(Value::as_f64)
         .unwrap_or(f64::NAN)
-}
-
-/// The verdict of a claim.
-pub(super) fn verdict(holds: bool) -> &'static str {
-    if holds {
-        "**holds**"
-    } else {
-        "**does not hold**"
-    }
-}
-
-/// The verdict of a claim checked in both simulations.
-pub(super) fn verdict2(sim1: bool, sim2: bool) -> &'static str {
-    match (sim1, sim2) {
-        (true, true) => "**holds**",
-        (true, false) => "**holds in simulation 1 only**",
-        (false, true) => "**holds in simulation 2 only**",
-        (false, false) => "**does not hold**",
-    }
 }
 
 /// Seven significant digits (the precision of the tables of docs/method.md §6.6–§6.8).
@@ -130,15 +120,14 @@ mod tests {
         let span = 2.0 * p - p / 1000.0;
         let tv = 4.0 * a * 2.0 - a * (TAU / 1000.0).sin();
         assert!((w.tv_per_s - tv / span).abs() < 1e-6 * tv / span);
+        assert!(w.mean.abs() < 1e-9 * a);
+        assert!((w.span - span).abs() < 1e-12);
         assert!(window(&run, "x3", 10.0, 11.0).rms.is_nan());
         assert!(window(&run, "x1", 0.0, 1.0).max_abs.is_nan());
     }
 
     #[test]
-    fn verdicts_and_formats() {
-        assert_eq!(verdict2(true, true), verdict(true));
-        assert_eq!(verdict2(false, false), verdict(false));
-        assert_eq!(verdict2(false, true), "**holds in simulation 2 only**");
+    fn formats() {
         assert_eq!(sig7(0.20199517), "0.2019952");
         assert_eq!(sig7(25.073091), "25.07309");
         assert_eq!(fmt4(0.0), "0.0000");

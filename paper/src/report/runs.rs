@@ -16,17 +16,51 @@ use crate::variant::{completed, string, table, zero_reference, HINF_NEVER};
 
 /// One run of the report: its key, the embedded file and the keys it replaces.
 struct RunSpec {
-    key: &'static str,
+    key: String,
     file: &'static str,
     overrides: Vec<(&'static str, toml::Value)>,
 }
 
+/// The four simulations of Figures 3–6 (key prefix, embedded file).
+const SIMULATIONS: [(&str, &str); 4] = [
+    ("sim1_ismh", "paper_sim1_ismh.toml"),
+    ("sim1_cao_xu", "paper_sim1_cao_xu.toml"),
+    ("sim2_ismh", "paper_sim2_ismh.toml"),
+    ("sim2_cao_xu", "paper_sim2_cao_xu.toml"),
+];
+
+/// The integration steps of the step study (key suffix, step): the scenarios' 10⁻⁵ s and
+/// a decade either side.
+pub(super) const STEP_STUDY: [(&str, f64); 3] = [("h1e-4", 1e-4), ("h1e-5", 1e-5), ("h1e-6", 1e-6)];
+
+/// Horizon of the step study's runs (s): the transient and two seconds past it.
+pub(super) const STEP_STUDY_HORIZON: f64 = 3.0;
+
+/// The ways the 10 V limit is run (key suffix, overrides): not enforced (the scenarios
+/// as shipped), enforced with the surface integral of \[9\], enforced with the
+/// anti-windup integral (2.7).
+fn limit_settings() -> [(&'static str, Vec<(&'static str, toml::Value)>); 2] {
+    let saturate = ("actuator.saturate", toml::Value::Boolean(true));
+    [
+        ("limit", vec![saturate.clone()]),
+        (
+            "limit_aw",
+            vec![
+                saturate,
+                ("controller.anti_windup", string("applied_input")),
+            ],
+        ),
+    ]
+}
+
 /// The runs, in the order they are run: the four simulations of Figures 3–6, Figure 7
 /// with the H∞ term switched on at 2.5 s and never, Γ above the bound of \[11\] with the
-/// corrected and the printed switching law (errata E2, E1), and simulation 1 without
-/// the matched disturbance and with q_d = 0, H∞ term on and off (erratum E8).
+/// corrected and the printed switching law (errata E2, E1), simulation 1 without the
+/// matched disturbance and with q_d = 0, H∞ term on and off (erratum E8), the four
+/// simulations with the 10 V limit enforced without and with anti-windup, and the step
+/// study (both controllers of both simulations at h = 10⁻⁴, 10⁻⁵ and 10⁻⁶ s, 3 s).
 fn run_specs() -> Vec<RunSpec> {
-    let spec = |key, file, overrides| RunSpec {
+    let spec = |key: String, file, overrides| RunSpec {
         key,
         file,
         overrides,
@@ -36,37 +70,52 @@ fn run_specs() -> Vec<RunSpec> {
         ("disturbances.matched", Array(vec![])),
         ("reference", zero_reference()),
     ];
-    vec![
-        spec("sim1_ismh", "paper_sim1_ismh.toml", vec![]),
-        spec("sim1_cao_xu", "paper_sim1_cao_xu.toml", vec![]),
-        spec("sim2_ismh", "paper_sim2_ismh.toml", vec![]),
-        spec("sim2_cao_xu", "paper_sim2_cao_xu.toml", vec![]),
-        spec("fig7_ismh", "paper_fig7_ismh.toml", vec![]),
+    let mut specs: Vec<RunSpec> = SIMULATIONS
+        .iter()
+        .map(|(key, file)| spec(key.to_string(), file, vec![]))
+        .collect();
+    specs.extend(vec![
+        spec("fig7_ismh".into(), "paper_fig7_ismh.toml", vec![]),
         spec(
-            "fig7_hinf_never",
+            "fig7_hinf_never".into(),
             "paper_fig7_ismh.toml",
             vec![hinf_never.clone()],
         ),
         spec(
-            "sim1_ismh_gamma_1_5",
+            "sim1_ismh_gamma_1_5".into(),
             "sim1_ismh_gamma_above_bound.toml",
             vec![],
         ),
         spec(
-            "sim1_literal_paper_law",
+            "sim1_literal_paper_law".into(),
             "sim1_ismh_gamma_above_bound.toml",
             vec![(
                 "controller.switching",
                 table(&[("type", string("paper_literal_sign_of_s"))]),
             )],
         ),
-        spec("e8_hinf_on", "paper_sim1_ismh.toml", e8.clone()),
+        spec("e8_hinf_on".into(), "paper_sim1_ismh.toml", e8.clone()),
         spec(
-            "e8_hinf_off",
+            "e8_hinf_off".into(),
             "paper_sim1_ismh.toml",
             [e8, vec![hinf_never]].concat(),
         ),
-    ]
+    ]);
+    for (suffix, overrides) in limit_settings() {
+        for (key, file) in SIMULATIONS {
+            specs.push(spec(format!("{key}_{suffix}"), file, overrides.clone()));
+        }
+    }
+    for (suffix, h) in STEP_STUDY {
+        for (key, file) in SIMULATIONS {
+            specs.push(spec(
+                format!("{key}_{suffix}"),
+                file,
+                vec![("integrator.step", Float(h))],
+            ));
+        }
+    }
+    specs
 }
 
 /// Runs every run of [`run_specs`] (with `horizon`, when given, as the end time; at most
@@ -82,24 +131,21 @@ pub(super) fn run_all(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<V
         overrides,
     } in run_specs()
     {
-        let h = horizon.map(|h| {
-            if key.starts_with("fig7") {
-                h.min(5.0)
-            } else {
-                h
-            }
-        });
-        let loaded = variant(key, file, &overrides, h)?;
+        let step_study = STEP_STUDY.iter().any(|(suffix, _)| key.ends_with(suffix));
+        let h = if step_study {
+            Some(horizon.map_or(STEP_STUDY_HORIZON, |h| h.min(STEP_STUDY_HORIZON)))
+        } else if key.starts_with("fig7") {
+            horizon.map(|h| h.min(5.0))
+        } else {
+            horizon
+        };
+        let loaded = variant(&key, file, &overrides, h)?;
         if !quiet {
             eprintln!("running {key} ({file})");
         }
         let run = completed(run_loaded(&loaded, quiet)?, &loaded.path)?;
-        write_run(&out.join("runs").join(key), &loaded, &run, false)?;
-        runs.push(ReportRun {
-            key: key.to_string(),
-            loaded,
-            run,
-        });
+        write_run(&out.join("runs").join(&key), &loaded, &run, false)?;
+        runs.push(ReportRun { key, loaded, run });
     }
     Ok(runs)
 }
@@ -112,12 +158,33 @@ pub(super) struct Comparison<'a> {
     pub(super) cao_xu: &'a ReportRun,
 }
 
+/// Both simulations run one way with the 10 V limit.
+pub(super) struct LimitSetting<'a> {
+    /// Column heading of the setting.
+    pub(super) label: &'static str,
+    /// Simulation 1 and simulation 2.
+    pub(super) sims: [Comparison<'a>; 2],
+}
+
+/// One run of the step study at each step of [`STEP_STUDY`].
+pub(super) struct StepRuns<'a> {
+    /// The run's key in the paper's simulations (e.g. `sim1_cao_xu`).
+    pub(super) key: &'static str,
+    /// The runs, in the order of [`STEP_STUDY`].
+    pub(super) runs: [&'a DynRun; 3],
+}
+
 /// The runs by their part in the report.
 pub(super) struct Study<'a> {
     /// Simulation 1 (Figures 3–4).
     pub(super) sim1: Comparison<'a>,
     /// Simulation 2 (Figures 5–6).
     pub(super) sim2: Comparison<'a>,
+    /// Both simulations as shipped (limit reported), with the 10 V limit enforced with
+    /// the integral of \[9\], and enforced with the anti-windup integral (2.7).
+    pub(super) settings: [LimitSetting<'a>; 3],
+    /// The step study, one entry per run of [`SIMULATIONS`].
+    pub(super) steps: Vec<StepRuns<'a>>,
     /// Figure 7: H∞ term on from 2.5 s.
     pub(super) fig7: &'a DynRun,
     /// Figure 7 with the H∞ term never on.
@@ -143,15 +210,38 @@ impl<'a> Study<'a> {
                 .find(|r| r.key == key)
                 .ok_or_else(|| CliError::Internal("a report run is missing".into()))
         };
+        let pair = |suffix: &str, sim: &str| -> Result<Comparison<'a>> {
+            Ok(Comparison {
+                ismh: by(&format!("{sim}_ismh{suffix}"))?,
+                cao_xu: by(&format!("{sim}_cao_xu{suffix}"))?,
+            })
+        };
+        let setting = |label, suffix: &str| -> Result<LimitSetting<'a>> {
+            Ok(LimitSetting {
+                label,
+                sims: [pair(suffix, "sim1")?, pair(suffix, "sim2")?],
+            })
+        };
+        let mut steps = Vec::new();
+        for (key, _) in SIMULATIONS {
+            let at = |i: usize| by(&format!("{key}_{}", STEP_STUDY[i].0)).map(|r| &r.run);
+            steps.push(StepRuns {
+                key,
+                runs: [at(0)?, at(1)?, at(2)?],
+            });
+        }
         Ok(Study {
-            sim1: Comparison {
-                ismh: by("sim1_ismh")?,
-                cao_xu: by("sim1_cao_xu")?,
-            },
-            sim2: Comparison {
-                ismh: by("sim2_ismh")?,
-                cao_xu: by("sim2_cao_xu")?,
-            },
+            sim1: pair("", "sim1")?,
+            sim2: pair("", "sim2")?,
+            settings: [
+                setting(
+                    "limit reported, not enforced (as the paper's scenarios)",
+                    "",
+                )?,
+                setting("10 V enforced, integral of [9]", "_limit")?,
+                setting("10 V enforced, anti-windup integral (2.7)", "_limit_aw")?,
+            ],
+            steps,
             fig7: &by("fig7_ismh")?.run,
             fig7_never: &by("fig7_hinf_never")?.run,
             gamma_1_5: &by("sim1_ismh_gamma_1_5")?.run,
@@ -164,13 +254,6 @@ impl<'a> Study<'a> {
     /// Both simulations.
     pub(super) fn simulations(&self) -> [&Comparison<'a>; 2] {
         [&self.sim1, &self.sim2]
-    }
-
-    /// A number of each run of the simulations: \[\[sim 1 iSMH, sim 1 Cao–Xu\],
-    /// \[sim 2 iSMH, sim 2 Cao–Xu\]\].
-    pub(super) fn per_simulation(&self, f: impl Fn(&DynRun) -> f64) -> [[f64; 2]; 2] {
-        self.simulations()
-            .map(|c| [f(&c.ismh.run), f(&c.cao_xu.run)])
     }
 
     /// Where Figure 7 is split: half the run (at most 2.5 s, when the H∞ term is

@@ -8,7 +8,7 @@ use ismh_output::files::metrics_table_maps;
 use ismh_scenario::dynrun::DynRun;
 
 use super::figures::Figures;
-use super::numbers::{fmt4, metric, sig7, verdict, verdict2, window};
+use super::numbers::{fmt4, metric, sig7, window};
 use super::runs::Study;
 use crate::certify::{markdown_section, ScenarioCertificate};
 
@@ -21,16 +21,20 @@ pub(super) fn write_intro(md: &mut String, study: &Study<'_>) {
         "Produced by `ismh reproduce` from the scenario files in `scenarios/` (embedded in the \
          binary). Plant m = 1.0001, k = 100, J = 0.02, g = 9.81, zero initial state; w_m a square \
          wave (amplitude 1, 1 rad/s, MATLAB phase), w_u = sin t; voltage v = τ/11.9 with the 10 V \
-         limit reported, not enforced. Integration: classical RK4 at h = 10⁻⁵ s with the \
+         limit reported, not enforced, as in the paper's scenarios (the claims are also checked \
+         with it enforced, with and without anti-windup). Integration: classical RK4 at h = 10⁻⁵ s with the \
          controller evaluated continuously; θ̇_d, θ̈_d from the nominal model (w_u := 0, erratum \
          E4); switching law −Γ sgn((DB)ᵀ s) (erratum E1). Horizons: {} s (Figures 3–6), {} s \
-         (Figure 7). All figures of merit are accumulated at every integration step.\n",
+         (Figure 7). All figures of merit are accumulated at every integration step; the figures \
+         draw the 1 ms output grid, which does not resolve the switching at the step (its \
+         size is the RMS of v above 100 Hz quoted in the voltage panels).\n",
         fmt4(end(&study.sim1.ismh.run)),
         fmt4(end(study.fig7))
     );
 }
 
-/// Figures 3–6, one section each.
+/// Figures 3–6, one section each, with the control split and the disturbances of each
+/// simulation after its Figure 4 or 6.
 pub(super) fn write_figures_3_to_6(md: &mut String, figures: &Figures) {
     for (title, path) in [
         ("Figure 3 — simulation 1, tracking errors", &figures.fig3),
@@ -38,10 +42,18 @@ pub(super) fn write_figures_3_to_6(md: &mut String, figures: &Figures) {
             "Figure 4 — simulation 1, sliding variables and voltage",
             &figures.fig4,
         ),
+        (
+            "Simulation 1 — the control split u0, u1, τ and the disturbances",
+            &figures.inputs1,
+        ),
         ("Figure 5 — simulation 2, tracking errors", &figures.fig5),
         (
             "Figure 6 — simulation 2, sliding variables and voltage",
             &figures.fig6,
+        ),
+        (
+            "Simulation 2 — the control split u0, u1, τ and the disturbances",
+            &figures.inputs2,
         ),
     ] {
         let _ = writeln!(md, "## {title}\n\n![{title}]({path})\n");
@@ -79,6 +91,150 @@ pub(super) fn write_figure7(md: &mut String, study: &Study<'_>, figures: &Figure
         }
     }
     let _ = writeln!(md, "{t7}\n(Window figures from the 1 ms output grid.)\n");
+    write_figure7_verdict(md, study);
+}
+
+/// The verdict on Figure 7 with erratum E8's explanation: before the switch x3 carries
+/// the flat offset −w_m/k_pf of the matched square wave, not a vibration, and the H∞
+/// term's stiff rotor loop is what removes it.
+fn write_figure7_verdict(md: &mut String, study: &Study<'_>) {
+    let split = study.figure7_split();
+    let [_, (_, a, b)] = study.figure7_windows();
+    let (on, off) = (
+        window(study.fig7, "x3", a, b),
+        window(study.fig7_never, "x3", a, b),
+    );
+    // Past the initial transient and before the switch, w_m = +1 (t < π).
+    let before = window(study.fig7, "x3", 1.0_f64.min(split / 2.0), split);
+    // Just before w_m flips at t = π, after the switch.
+    let pi = std::f64::consts::PI;
+    let after_on = window(study.fig7, "x3", (pi - 0.05).max(split), pi.max(split));
+    let p = ismh_controllers::IsmhFjrParams::<f64>::paper_sim1();
+    let stiff = p.k_pf + p.beta6 / (2.0 * p.model.j);
+    let ratio = on.rms / off.rms;
+    let holds = ratio < 1.0 / super::claims::BAND;
+    let _ = writeln!(
+        md,
+        "| claim | criterion | numbers | verdict |\n|---|---|---|---|\n\
+         | Switching the H∞ term on reduces the joint vibration (Figure 7) | RMS x3 after \
+         {split} s, H∞ on / never on < 0.8 | RMS x3 {} vs {} (ratio {}); TV(x3)/s {} vs {} | \
+         **{}** — but what it removes is an offset, not a vibration (erratum E8). Before \
+         the switch x3 is flat: mean {} rad over {}–{} s against −w_m/k_pf = {} rad, \
+         with TV(x3) {} rad/s; the matched square wave, which Γ = 0.05 < W_m cannot reject \
+         (E2), pushes the rotor by w_m/k_pf. u0 = (β6 x3 + β4 x4)/(2J) stiffens the rotor \
+         loop from k_pf = {} to k_pf + β6/(2J) = {}, which shrinks the offset to \
+         −w_m/{} = {} rad (measured: {} rad, still settling, just before w_m flips at π). \
+         The H∞ term cannot attenuate w_u here (E8). |\n",
+        fmt4(on.rms),
+        fmt4(off.rms),
+        fmt4(ratio),
+        fmt4(on.tv_per_s),
+        fmt4(off.tv_per_s),
+        if holds { "holds" } else { "does not hold" },
+        fmt4(before.mean),
+        1.0_f64.min(split / 2.0),
+        split,
+        fmt4(-1.0 / p.k_pf),
+        fmt4(before.tv_per_s),
+        p.k_pf,
+        stiff,
+        stiff,
+        fmt4(-1.0 / stiff),
+        fmt4(after_on.mean),
+    );
+}
+
+/// What the anti-windup integral changes under the 10 V limit: the sliding variables
+/// and the figures the claims use, in the three settings.
+pub(super) fn write_limit_effect(md: &mut String, study: &Study<'_>) {
+    let _ = writeln!(
+        md,
+        "## With the 10 V limit enforced: windup and anti-windup\n\n\
+         Enforcing the limit (`actuator.saturate = true`) clips the voltage, so the applied \
+         input differs from u0 + u1 and the surface integral of [9] takes the clipped part \
+         δ into s (docs/method.md §2, (2.6)): s then measures the saturation, not the \
+         disturbance, and winds up. The anti-windup integral (2.7) \
+         (`controller.anti_windup = \"applied_input\"`) integrates the applied input less u1 \
+         instead, so s again obeys ṡ = DB(u1 + w_m) + DB⊥w_u. Columns: limit reported / \
+         enforced with [9] / enforced with (2.7).\n\n\
+         | run | sup abs s | RMS x1 [rad] | max abs x1 [rad] | ∫v² dt [V²s] | time over 10 V [s] |\n\
+         |---|---|---|---|---|---|"
+    );
+    let [base, windup, aw] = &study.settings;
+    for k in 0..2 {
+        for (name, ismh) in [("iSMH", true), ("Cao–Xu", false)] {
+            let cell = |key: &str| {
+                [base, windup, aw]
+                    .map(|s| {
+                        let c = &s.sims[k];
+                        let run = if ismh { &c.ismh.run } else { &c.cao_xu.run };
+                        fmt4(metric(run, key))
+                    })
+                    .join(" / ")
+            };
+            let _ = writeln!(
+                md,
+                "| sim {} {name} | {} | {} | {} | {} | {} |",
+                k + 1,
+                cell("sup_abs_s"),
+                cell("rms_x1"),
+                cell("max_abs_x1"),
+                cell("energy_v2"),
+                cell("time_over_10v"),
+            );
+        }
+    }
+    let _ = writeln!(md);
+}
+
+/// The step study: the step-independent chattering measure (9.5) and the
+/// step-dependent total variation (9.3) of each paper run at three steps.
+pub(super) fn write_step_study(md: &mut String, study: &Study<'_>) {
+    let steps = super::runs::STEP_STUDY;
+    let _ = writeln!(
+        md,
+        "## Chattering and the integration step\n\n\
+         The total variation of v per second (9.3), the chattering index the paper's claim is \
+         usually read with, counts every switch, and a sliding mode switches at the step: it \
+         grows like 1/h and measures the integrator. The RMS of v above 100 Hz (9.5), a causal \
+         filter run at every step, measures the size of the switching instead. Each paper run \
+         for {} s (the first second left out of the t ≥ 1 s figures) at h = {:e}, {:e} and {:e} s \
+         (RK4); the spread is max/min − 1 over the three steps.\n\n\
+         | run | RMS v above 100 Hz, t ≥ 1 s [V] | spread | TV(v)/s, step-dependent [V/s] | spread |\n\
+         |---|---|---:|---|---:|",
+        study.steps.first().map_or(f64::NAN, |s| s.runs[0].metrics.duration),
+        steps[0].1,
+        steps[1].1,
+        steps[2].1,
+    );
+    let spread = |v: &[f64]| {
+        let (lo, hi) = v.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), x| {
+            (lo.min(*x), hi.max(*x))
+        });
+        hi / lo - 1.0
+    };
+    let mut worst = 0.0_f64;
+    for s in &study.steps {
+        let chatter = s.runs.map(|r| metric(r, "chatter_rms_voltage_after_1s"));
+        let tv = s.runs.map(|r| metric(r, "tv_voltage_per_s"));
+        worst = worst.max(spread(&chatter));
+        let join = |v: [f64; 3]| v.map(fmt4).join(" / ");
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} % | {} | {} % |",
+            s.key,
+            join(chatter),
+            format_args!("{:.1}", 100.0 * spread(&chatter)),
+            join(tv),
+            format_args!("{:.0}", 100.0 * spread(&tv)),
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nThe RMS above 100 Hz changes by at most {:.1} % across a hundredfold change of the \
+         step; metrics.json keeps the total variation, listed under `step_dependent`.\n",
+        100.0 * worst
+    );
 }
 
 /// The figures of merit of the five paper runs and the gain conditions of the four
@@ -96,6 +252,13 @@ pub(super) fn write_merit(md: &mut String, study: &Study<'_>) {
     .map(|(n, r)| (n.to_string(), r.metrics_map()))
     .collect();
     let _ = writeln!(md, "{}", metrics_table_maps(&cols));
+    let _ = writeln!(
+        md,
+        "tv_voltage_per_s (9.3) is **step-dependent**: for a sliding mode that switches at the \
+         step it grows like 1/h (section \"Chattering and the integration step\"); \
+         chatter_rms_voltage is the RMS of v above 100 Hz (9.5), which is not. Keys ending in \
+         _after_1s cover t ≥ 1 s.\n"
+    );
     let _ = writeln!(md, "## Gain conditions (W_m = 1, W_u = 1)\n");
     for c in study.simulations() {
         for r in [c.ismh, c.cao_xu] {
@@ -104,105 +267,6 @@ pub(super) fn write_merit(md: &mut String, study: &Study<'_>) {
             }
         }
     }
-}
-
-/// A row of the claims table.
-fn claim_row(md: &mut String, claim: &str, sim1: &str, sim2: &str, verdict: &str) {
-    let _ = writeln!(md, "| {claim} | {sim1} | {sim2} | {verdict} |");
-}
-
-/// A claim that iSMH has the smaller number in each simulation (`values` as
-/// [`Study::per_simulation`] gives them). With a `unit`, the first cell names the
-/// controllers and the unit.
-fn comparison_row(
-    md: &mut String,
-    claim: &str,
-    values: [[f64; 2]; 2],
-    unit: Option<&str>,
-    note: &str,
-) {
-    let [[i1, c1], [i2, c2]] = values;
-    let sim1 = match unit {
-        Some(unit) => format!("iSMH {} vs Cao–Xu {} {unit}", fmt4(i1), fmt4(c1)),
-        None => format!("{} vs {}", fmt4(i1), fmt4(c1)),
-    };
-    let sim2 = format!("{} vs {}", fmt4(i2), fmt4(c2));
-    let holds = format!("{}{note}", verdict2(i1 < c1, i2 < c2));
-    claim_row(md, claim, &sim1, &sim2, &holds);
-}
-
-/// The paper's claims (docs/method.md §8), each checked in both simulations from the
-/// numbers of this run.
-pub(super) fn write_claims(md: &mut String, study: &Study<'_>) {
-    let _ = writeln!(md, "\n## The paper's claims, checked\n");
-    let _ = writeln!(
-        md,
-        "| claim | simulation 1 | simulation 2 | verdict |\n|---|---|---|---|"
-    );
-    let of = |key: &'static str| study.per_simulation(move |r| metric(r, key));
-    let [[x1i, x1c], [x2i, x2c]] = of("rms_x1");
-    let (r1, r2) = (x1i / x1c, x2i / x2c);
-    claim_row(
-        md,
-        "Similar tracking errors (RMS x1 within a factor 2)",
-        &format!("iSMH/Cao–Xu = {}", fmt4(r1)),
-        &fmt4(r2),
-        verdict((0.5..=2.0).contains(&r1) && (0.5..=2.0).contains(&r2)),
-    );
-    comparison_row(
-        md,
-        "Cao–Xu more oscillatory: joint error (total variation of x3 per second)",
-        study.per_simulation(|r| window(r, "x3", 0.0, f64::INFINITY).tv_per_s),
-        Some("rad/s"),
-        "",
-    );
-    comparison_row(
-        md,
-        "Cao–Xu more oscillatory: control (chattering index, total variation of v per second)",
-        of("tv_voltage_per_s"),
-        Some("V/s"),
-        "",
-    );
-    comparison_row(
-        md,
-        "iSMH closer to the ideal sliding mode (sup abs s vs sup abs σ)",
-        of("sup_abs_s"),
-        None,
-        " (erratum E2)",
-    );
-    comparison_row(
-        md,
-        "iSMH needs less energy (∫v² dt, V²s)",
-        of("energy_v2"),
-        None,
-        "",
-    );
-    comparison_row(
-        md,
-        "iSMH needs less voltage (peak abs v, V)",
-        of("peak_voltage"),
-        None,
-        "",
-    );
-    let [_, (_, a, b)] = study.figure7_windows();
-    let (on, off) = (
-        window(study.fig7, "x3", a, b),
-        window(study.fig7_never, "x3", a, b),
-    );
-    claim_row(
-        md,
-        "Switching the H∞ term on reduces the joint vibration (Figure 7, after 2.5 s: H∞ on vs never)",
-        &format!(
-            "RMS x3 {} vs {}, TV(x3)/s {} vs {}",
-            fmt4(on.rms),
-            fmt4(off.rms),
-            fmt4(on.tv_per_s),
-            fmt4(off.tv_per_s)
-        ),
-        "—",
-        verdict(on.rms < off.rms && on.tv_per_s < off.tv_per_s),
-    );
-    let _ = writeln!(md);
 }
 
 /// Errata E2 (the paper's Γ violates its own condition) and E1 (the printed switching
