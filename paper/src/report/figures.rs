@@ -267,11 +267,18 @@ fn inputs(figures: &Path, name: &str, title: &str, c: &Comparison<'_>) -> Result
             )
             .second_colour(),
             Plot::new(
-                "Motor torque τ = nominal torque + u0 + u1",
+                "Motor torque τ of iSMH = nominal torque + u0 + u1",
                 "τ [N·m]",
-                vec![curve(i, "tau", "iSMH"), curve(x, "tau", "Cao–Xu")],
+                vec![curve(i, "tau", "iSMH")],
             )
             .past_spike(),
+            Plot::new(
+                "Motor torque τ of Cao–Xu = nominal torque + u1",
+                "τ [N·m]",
+                vec![curve(x, "tau", "Cao–Xu")],
+            )
+            .past_spike()
+            .second_colour(),
             Plot::new(
                 "Disturbances: matched w_m (square wave), unmatched w_u = sin t",
                 "w",
