@@ -815,6 +815,53 @@ impl From<PlotError> for ismh_scenario::CliError {
 mod tests {
     use super::*;
 
+    /// A zoom keeps only its time range, and a range taken past a spike leaves the spike
+    /// out of the axis and quotes it in the title.
+    #[test]
+    fn zoom_and_range_past_a_spike() {
+        let t: Vec<f64> = (0..=1000).map(|i| f64::from(i) * 1e-3).collect();
+        let y: Vec<f64> = t.iter().map(|&t| if t < 0.01 { 50.0 } else { t }).collect();
+        let panel = |x_range, y_from| Panel {
+            title: "v",
+            y_label: "v [V]",
+            traces: vec![Trace {
+                label: "run",
+                t: &t,
+                y: &y,
+            }],
+            limits: Vec::new(),
+            shade_before: None,
+            x_range,
+            y_from,
+            palette_from: 0,
+        };
+        let fig = prepare(&Figure {
+            title: "",
+            x_label: "t [s]",
+            panels: vec![panel(None, Some(0.05)), panel(Some((0.5, 1.0)), None)],
+        });
+        let (spiked, zoomed) = (&fig.panels[0], &fig.panels[1]);
+        // The range of t ≥ 0.05 s: 0.05…1 padded by 5 %.
+        assert!(
+            spiked.y_range.1 < 1.1 && spiked.y_range.0 > 0.0,
+            "{:?}",
+            spiked.y_range
+        );
+        assert!(
+            spiked.title.contains("t < 0.05 s: to 50, off scale"),
+            "{}",
+            spiked.title
+        );
+        assert_eq!(fig.x_range, (0.0, 1.0));
+        assert_eq!(zoomed.x_range, Some((0.5, 1.0)));
+        let first = zoomed.traces[0].segments[0][0];
+        assert!(
+            first.0 >= 0.5 && zoomed.y_range.0 > 0.4,
+            "{first:?} {:?}",
+            zoomed.y_range
+        );
+    }
+
     fn temp_dir(name: &str) -> PathBuf {
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
