@@ -31,7 +31,7 @@
 //!     t: 0.5, state: [1.0].into(), reference: 0.0, error: [-1.0].into(),
 //!     sliding: [0.0].into(), nominal: [0.0].into(), switching: [0.0].into(),
 //!     input: [0.0].into(), command: [0.0].into(), matched: [0.0].into(),
-//!     unmatched: nalgebra::SVector::zeros(),
+//!     unmatched: nalgebra::SVector::zeros(), equivalent: None,
 //! };
 //! Observer::<Sample<f64, 1, 1, 0>>::observe_init(&mut rows, 0.0, 1.0);
 //! rows.observe(sample.time(), &sample);

@@ -326,8 +326,9 @@ pub(super) fn write_claims(md: &mut String, study: &Study<'_>) {
     }
     let _ = writeln!(
         md,
-        "\n(The verdict on the ideal sliding mode is the whole-run comparison of sup abs s \
-         and sup abs σ, left as it was; erratum E2 explains it.)\n"
+        "\n(The verdict on the ideal sliding mode here is the whole-run comparison of sup abs s \
+         and sup abs σ of the RK4 runs; the section on the ideal sliding motion measures it \
+         on the Filippov solutions, and erratum E2 explains it.)\n"
     );
     write_numbers(md, study, &claims);
     write_window_notes(md, study, &claims);

@@ -63,6 +63,7 @@ pub fn reproduce(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<PathBu
     claims::write_claims(&mut md, &study);
     sections::write_limit_effect(&mut md, &study);
     sections::write_step_study(&mut md, &study);
+    sections::write_ideal_sliding(&mut md, &study);
     sections::write_errata(&mut md, &study, &figures);
     sections::write_e8(&mut md, &study, &certificates);
     sections::write_certificates(&mut md, &certificates, simulated);

@@ -29,6 +29,16 @@ const SIMULATIONS: [(&str, &str); 4] = [
     ("sim2_cao_xu", "paper_sim2_cao_xu.toml"),
 ];
 
+/// The runs integrated as Filippov systems (key prefix, embedded file): the four
+/// simulations and simulation 1 of iSMH with Γ above its bound (docs/method.md §17).
+pub(super) const FILIPPOV: [(&str, &str); 5] = [
+    ("sim1_ismh", "paper_sim1_ismh.toml"),
+    ("sim1_cao_xu", "paper_sim1_cao_xu.toml"),
+    ("sim2_ismh", "paper_sim2_ismh.toml"),
+    ("sim2_cao_xu", "paper_sim2_cao_xu.toml"),
+    ("sim1_ismh_gamma_1_5", "sim1_ismh_gamma_above_bound.toml"),
+];
+
 /// The integration steps of the step study (key suffix, step): the scenarios' 10⁻⁵ s and
 /// a decade either side.
 pub(super) const STEP_STUDY: [(&str, f64); 3] = [("h1e-4", 1e-4), ("h1e-5", 1e-5), ("h1e-6", 1e-6)];
@@ -58,7 +68,8 @@ fn limit_settings() -> [(&'static str, Vec<(&'static str, toml::Value)>); 2] {
 /// corrected and the printed switching law (errata E2, E1), simulation 1 without the
 /// matched disturbance and with q_d = 0, H∞ term on and off (erratum E8), the four
 /// simulations with the 10 V limit enforced without and with anti-windup, and the step
-/// study (both controllers of both simulations at h = 10⁻⁴, 10⁻⁵ and 10⁻⁶ s, 3 s).
+/// study (both controllers of both simulations at h = 10⁻⁴, 10⁻⁵ and 10⁻⁶ s, 3 s), and
+/// the runs of [`FILIPPOV`] with Dopri5 (rtol 10⁻⁶, atol 10⁻⁹) and Filippov sliding.
 fn run_specs() -> Vec<RunSpec> {
     let spec = |key: String, file, overrides| RunSpec {
         key,
@@ -115,6 +126,21 @@ fn run_specs() -> Vec<RunSpec> {
             ));
         }
     }
+    let dopri5 = table(&[
+        ("type", string("dopri5")),
+        ("rtol", Float(1e-6)),
+        ("atol", Float(1e-9)),
+    ]);
+    for (key, file) in FILIPPOV {
+        specs.push(spec(
+            format!("{key}_filippov"),
+            file,
+            vec![
+                ("integrator", dopri5.clone()),
+                ("simulation.discontinuities", string("filippov")),
+            ],
+        ));
+    }
     specs
 }
 
@@ -166,6 +192,16 @@ pub(super) struct LimitSetting<'a> {
     pub(super) sims: [Comparison<'a>; 2],
 }
 
+/// A run integrated by brute force (RK4, h = 10⁻⁵ s) and as a Filippov system.
+pub(super) struct FilippovRuns<'a> {
+    /// The key prefix of [`FILIPPOV`].
+    pub(super) key: &'static str,
+    /// The scenario as shipped (RK4).
+    pub(super) brute: &'a DynRun,
+    /// The Filippov solution (Dopri5 with Filippov sliding).
+    pub(super) ideal: &'a DynRun,
+}
+
 /// One run of the step study at each step of [`STEP_STUDY`].
 pub(super) struct StepRuns<'a> {
     /// The run's key in the paper's simulations (e.g. `sim1_cao_xu`).
@@ -197,6 +233,8 @@ pub(super) struct Study<'a> {
     pub(super) e8_on: &'a DynRun,
     /// The same, H∞ term off.
     pub(super) e8_off: &'a DynRun,
+    /// The runs of [`FILIPPOV`], brute force and ideal.
+    pub(super) filippov: Vec<FilippovRuns<'a>>,
 }
 
 impl<'a> Study<'a> {
@@ -230,7 +268,16 @@ impl<'a> Study<'a> {
                 runs: [at(0)?, at(1)?, at(2)?],
             });
         }
+        let mut filippov = Vec::new();
+        for (key, _) in FILIPPOV {
+            filippov.push(FilippovRuns {
+                key,
+                brute: &by(key)?.run,
+                ideal: &by(&format!("{key}_filippov"))?.run,
+            });
+        }
         Ok(Study {
+            filippov,
             sim1: pair("", "sim1")?,
             sim2: pair("", "sim2")?,
             settings: [

@@ -237,6 +237,92 @@ pub(super) fn write_step_study(md: &mut String, study: &Study<'_>) {
     );
 }
 
+/// The ideal sliding motion: each run as a Filippov system (docs/method.md §17) next to
+/// the shipped RK4 run, and the verdict on "iSMH closer to the ideal sliding mode" measured
+/// on it.
+pub(super) fn write_ideal_sliding(md: &mut String, study: &Study<'_>) {
+    let _ = writeln!(
+        md,
+        "## The ideal sliding motion\n\n\
+         A switching law integrated at a fixed step chatters around its surface with \
+         amplitude O(h); the sliding motion the theory speaks of is Filippov's. Each run below \
+         is integrated again as a Filippov system (Dopri5, rtol 10⁻⁶, atol 10⁻⁹; crossings \
+         located, the sliding motion integrated with the equivalent control, docs/method.md \
+         §17), next to the shipped RK4 run at h = 10⁻⁵ s. Sliding fraction: the part of the \
+         run on the surface; reaching time: the first time on it (— when never); distance: \
+         the largest difference of the plant states on the 1 ms grid.\n\n\
+         | run | sliding fraction | reaching time [s] | crossings | sup abs s, Filippov | \
+         sup abs s, RK4 | distance RK4 − Filippov | evaluations, Filippov (integrator + \
+         equivalent control) |\n\
+         |---|---:|---:|---:|---:|---:|---:|---|"
+    );
+    let states = ["q", "q_dot", "theta", "theta_dot"];
+    let distance = |a: &DynRun, b: &DynRun| {
+        states.iter().fold(f64::NAN, |worst, name| {
+            match (a.column(name), b.column(name)) {
+                (Some(x), Some(y)) if x.len() == y.len() => x
+                    .iter()
+                    .zip(&y)
+                    .fold(worst, |w, (p, q)| w.max((p - q).abs())),
+                _ => worst,
+            }
+        })
+    };
+    let fraction = |key: &str| {
+        study
+            .filippov
+            .iter()
+            .find(|f| f.key == key)
+            .map_or(f64::NAN, |f| metric(f.ideal, "sliding_fraction"))
+    };
+    for f in &study.filippov {
+        let reach = metric(f.ideal, "reaching_time");
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} + {} |",
+            f.key,
+            fmt4(metric(f.ideal, "sliding_fraction")),
+            if reach.is_nan() {
+                "—".to_string()
+            } else {
+                fmt4(reach)
+            },
+            metric(f.ideal, "switchings"),
+            fmt4(metric(f.ideal, "sup_abs_s")),
+            fmt4(metric(f.brute, "sup_abs_s")),
+            fmt4(distance(f.brute, f.ideal)),
+            metric(f.ideal, "rhs_evals"),
+            metric(f.ideal, "extra_evaluations"),
+        );
+    }
+    let (i1, c1, i2, c2, g) = (
+        fraction("sim1_ismh"),
+        fraction("sim1_cao_xu"),
+        fraction("sim2_ismh"),
+        fraction("sim2_cao_xu"),
+        fraction("sim1_ismh_gamma_1_5"),
+    );
+    let holds = i1 >= c1 && i2 >= c2;
+    let _ = writeln!(
+        md,
+        "\n**\"iSMH closer to the ideal sliding mode\", measured on the ideal motion: {}.** \
+         With the paper's gains iSMH's ideal motion is on its surface for a fraction {} \
+         (simulation 1) and {} (simulation 2) of the run, Cao–Xu's for {} and {}: iSMH's Γ is \
+         below W_m (erratum E2), so its equivalent control leaves [−Γ, Γ] at once and no \
+         sliding mode exists, while Cao–Xu's ρ = 6 keeps it inside. Neither controller has a \
+         reaching phase where it slides: both surfaces are integral-type ([9], [62]) with \
+         s(t0) = σ(t0) = 0. With Γ = 1.5 above its bound iSMH slides for a fraction {} from \
+         t = 0, as ISM promises. The RK4 runs converge to these solutions at order 1 in h \
+         (BENCHMARKS.md).\n",
+        if holds { "holds" } else { "does not hold" },
+        fmt4(i1),
+        fmt4(i2),
+        fmt4(c1),
+        fmt4(c2),
+        fmt4(g),
+    );
+}
+
 /// The figures of merit of the five paper runs and the gain conditions of the four
 /// simulations.
 pub(super) fn write_merit(md: &mut String, study: &Study<'_>) {
