@@ -177,14 +177,12 @@ pub fn backward_error(m: &DMatrix<f64>) -> f64 {
     10.0 * m.nrows() as f64 * f64::EPSILON * m.norm()
 }
 
-/// A bound on the error of a computed eigenvalue λ of `m` (the matrix the iteration ran
-/// on, e.g. a balanced one): 2·b·κ(λ) with b the [`backward_error`], capped at
-/// 2√(b·‖m‖_F), the most a (nearly) defective eigenvalue can move under a perturbation
-/// of size b. First order; used to decide what counts as "on the imaginary axis"
-/// (docs/method.md §10, §11).
+/// A first-order bound on the error of a computed eigenvalue λ of `m` (the matrix the
+/// iteration ran on, e.g. a balanced one): 2·b·κ(λ), b the [`backward_error`] — +∞
+/// for a (numerically) defective λ. Used to decide what counts as "on the imaginary
+/// axis" (docs/method.md §10, §11).
 pub fn eigenvalue_error_bound(m: &DMatrix<f64>, lambda: Complex<f64>) -> f64 {
-    let b = backward_error(m);
-    (2.0 * b * eigenvalue_condition(m, lambda)).min(2.0 * (b * m.norm()).sqrt())
+    2.0 * backward_error(m) * eigenvalue_condition(m, lambda)
 }
 
 /// Eigenvalues by the double-shift Hessenberg QR iteration of LAPACK's `DLAHQR`

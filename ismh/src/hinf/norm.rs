@@ -27,20 +27,28 @@
 //! lower bound up to the rounding of one frequency-response evaluation. The
 //! [`HinfNorm::upper_bound`] comes from a level γ at which no *candidate* crossing raises
 //! σ_max above γ. A computed eigenvalue counts as a candidate when its distance from the
-//! imaginary axis is within its own error estimate, 20n·ε·‖H‖·κ(λ) with κ(λ) its
-//! condition number ([`eigen::eigenvalue_condition`]) — so a nearly double eigenvalue
-//! (two crossings about to merge at the peak) is never missed — and extra candidates only
-//! cost evaluations: the candidates split the frequency axis into intervals on each of
-//! which σ_max − γ keeps its sign, and each interval is tested. Hence
+//! imaginary axis is within its own error bound
+//! ([`eigen::eigenvalue_error_bound`]: 2·10·2n·ε·‖H‖·κ(λ), κ(λ) its condition number,
+//! capped by the √-sized move of a nearly double eigenvalue — two crossings about to
+//! merge at the peak), and it is then located only to within that bound: a candidate
+//! whose window is wider than a rounding error is searched over the window (golden
+//! section). Extra candidates only cost evaluations: the candidates split the frequency
+//! axis into intervals on each of which σ_max − γ keeps its sign, and each interval is
+//! tested at its midpoint and its ends. Hence, for the data as given,
 //!
 //! ```text
 //! value ≤ ‖G‖∞ ≤ upper_bound ≤ value · (1 + 2 rel_tol)        (relative accuracy 2 rel_tol)
 //! ```
 //!
-//! with rel_tol ≥ 10⁻¹⁴, up to the first-order validity of the eigenvalue error estimate.
-//! The eigenvalues come from [`eigen::eigenvalues`] (QR iteration with exceptional
-//! shifts, balanced, with unbalanced and nalgebra fallbacks), which does not give up on
-//! the symmetric spectra of Hamiltonian matrices.
+//! with rel_tol ≥ 10⁻¹⁴, up to the first-order validity of the eigenvalue error bounds.
+//! Evaluating σ_max(G(jω)) is itself subject to rounding, bounded (pessimistically) by
+//! [`HinfNorm::evaluation_error`]: at lightly damped or nearly uncontrollable peaks
+//! (ζ = 10⁻⁵, a 10⁻⁶-controllable mode) a frequency sweep — of this or another code —
+//! scatters by up to 10⁻⁸ relative around the curve, and the norm of the data cannot
+//! be stated more sharply than that. The eigenvalues come from [`eigen::eigenvalues`]
+//! (QR iteration with exceptional shifts, balanced, with unbalanced and nalgebra
+//! fallbacks), which does not give up on the symmetric spectra of Hamiltonian
+//! matrices.
 //!
 //! These are analysis tools: they allocate ([`DMatrix`]) and are not meant for the
 //! simulation loop.
@@ -55,7 +63,7 @@
 //! let norm = hinf_norm(&one(-2.0), &one(1.0), &one(1.0), &one(0.0), 1e-10)?;
 //! assert!((norm.value - 0.5).abs() < 1e-12);
 //! assert!(norm.value <= norm.upper_bound);
-//! assert!(norm.upper_bound <= 0.5 * (1.0 + 2e-10) * (1.0 + norm.evaluation_error));
+//! assert!(norm.upper_bound <= 0.5 * (1.0 + 2e-10));
 //! assert_eq!(norm.peak_frequency, 0.0);
 //! # Ok::<(), ismh::Error>(())
 //! ```
@@ -119,13 +127,14 @@ pub struct HinfNorm {
     /// ω → ∞ (written `"inf"` in JSON, which has no infinity).
     #[serde(with = "extended_float")]
     pub peak_frequency: f64,
-    /// The upper bound proved by the last Hamiltonian test, widened by
-    /// `evaluation_error` (module docs): value ≤ ‖G‖∞ ≤ upper_bound ≤
-    /// value·(1 + 2 rel_tol)(1 + evaluation_error).
+    /// The upper bound proved by the last Hamiltonian test (module docs):
+    /// value ≤ ‖G‖∞ ≤ upper_bound ≤ value·(1 + 2 rel_tol).
     pub upper_bound: f64,
-    /// The relative accuracy of one evaluation of σ_max(G(jω)) at the peak,
-    /// 10·n·ε·(κ₂(jωI − A)‖C‖‖(jωI − A)⁻¹B‖ + ‖D‖)/value: the limit the data's
-    /// conditioning puts on any norm code.
+    /// The relative accuracy of σ_max(G(jω)) at the peak under the rounding of the data
+    /// and of its evaluation: the first-order change under componentwise relative
+    /// perturbations of 4n·ε of A, B, C, D (module docs). Any code working in floating
+    /// point on these data — a frequency sweep, another norm algorithm — can disagree
+    /// with `value` by this much, and a certificate γ must clear the norm by more.
     pub evaluation_error: f64,
     /// Number of Hamiltonian eigenvalue problems solved.
     pub iterations: usize,
@@ -204,6 +213,36 @@ pub mod extended_float {
 /// the fixed sizes of a design meet the dynamic [`StateSpace`].
 pub fn dense<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(m: &Matrix<f64, R, C, S>) -> DMatrix<f64> {
     DMatrix::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
+}
+
+/// The answer of [`StateSpace::norm_test`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum NormTest {
+    /// ‖G‖∞ ≤ level is proved; σ_max(G(jω)) = gain at ω = omega was the largest value
+    /// met (a lower bound of the norm).
+    Proved {
+        /// The frequency.
+        omega: f64,
+        /// σ_max there.
+        gain: f64,
+    },
+    /// σ_max(G(jω)) = gain > level at ω = omega.
+    Refuted {
+        /// The frequency.
+        omega: f64,
+        /// σ_max there.
+        gain: f64,
+    },
+    /// The crossings could not be placed (ill-conditioned Hamiltonian eigenvalues).
+    Undecided,
+}
+
+/// One Hamiltonian test: the best point found, whether some crossing window was too
+/// wide to decide, and the candidate frequencies (with 0).
+struct Probe {
+    best: (f64, f64),
+    unresolved: bool,
+    points: Vec<f64>,
 }
 
 /// A candidate imaginary-axis eigenvalue jω of H(γ), located to within ±radius.
@@ -359,38 +398,26 @@ impl StateSpace {
         }
         let mut iterations = 0;
         let mut points;
+        let mut gamma = lower * (1.0 + 2.0 * rel_tol);
+        let mut step = 2.0 * rel_tol;
         let level = loop {
             if iterations >= MAX_NORM_ITERATIONS {
                 return Err(NormError::NoConvergence { lower, iterations }.into());
             }
-            let gamma = lower * (1.0 + 2.0 * rel_tol);
             iterations += 1;
-            // 0, then every candidate crossing: σ_max − γ keeps its sign between two
-            // consecutive points, so testing each point and each midpoint finds every
-            // interval where σ_max > γ (module docs). A candidate located only to within
-            // a window wider than its neighbours' spacing is searched over the window.
-            let candidates = self.crossing_candidates(gamma)?;
-            points = vec![0.0];
-            points.extend(candidates.iter().map(|c| c.omega));
-            points.sort_by(f64::total_cmp);
-            points.dedup();
-            let mut best = (peak, lower);
-            let mut consider = |w: f64, g: f64| {
-                if g > best.1 {
-                    best = (w, g);
-                }
-            };
-            for pair in points.windows(2) {
-                for w in [0.5 * (pair[0] + pair[1]), pair[1]] {
-                    consider(w, self.gain_at(w)?);
-                }
-            }
-            for c in candidates.iter().filter(|c| c.radius > 1e-9 * c.omega) {
-                let (w, g) = self.golden_peak((c.omega - c.radius).max(0.0), c.omega + c.radius)?;
-                consider(w, g);
-            }
-            (peak, lower) = best;
-            if lower <= gamma {
+            let probe = self.probe(gamma, (peak, lower))?;
+            points = probe.points;
+            (peak, lower) = probe.best;
+            if lower > gamma {
+                // A crossing interval was found: a new level just above it.
+                step = 2.0 * rel_tol;
+                gamma = lower * (1.0 + step);
+            } else if probe.unresolved {
+                // Eigenvalues too ill-conditioned to place the crossings: γ is not proved;
+                // try a higher level, where they separate from the axis (module docs).
+                step *= 16.0;
+                gamma = lower * (1.0 + step);
+            } else {
                 break gamma;
             }
         };
@@ -412,49 +439,146 @@ impl StateSpace {
                 peak = w;
             }
         }
-        // σ_max(G(jω)) itself is only known to the accuracy of the solve with jωI − A:
-        // widen the proved level by that error at the peak (module docs).
+        // σ_max(G(jω)) itself is only known to the accuracy of the solve with jωI − A
+        // (module docs): reported, as the limit of any comparison with another code.
         let evaluation_error = self.evaluation_error(peak, lower)?;
         Ok(HinfNorm {
             value: lower,
             peak_frequency: peak,
-            upper_bound: (level * (1.0 + evaluation_error)).max(lower),
+            upper_bound: level.max(lower),
             evaluation_error,
             iterations,
         })
     }
 
-    /// The relative error of one evaluation of σ_max(G(jω)) = `value`:
-    /// 10·n·ε·(κ₂(jωI − A)·‖C‖·‖(jωI − A)⁻¹B‖ + ‖D‖)/value (Frobenius norms; the first
-    /// term is the LU solve's error, the ratio to `value` the cancellation in G). 0 at
+    /// The first-order relative change of σ_max(G(jω)) = `value` under componentwise
+    /// relative perturbations of size 4n·ε of A (with jω), B, C and D — the rounding of
+    /// the data and of the LU solve: with the top singular pair (u, v) of G,
+    /// y = (jωI − A)⁻ᴴCᴴu and q = (jωI − A)⁻¹Bv,
+    /// e = 4n·ε·(|y|ᵀ|jωI − A||q| + |u|ᵀ|C||q| + |y|ᵀ|B||v| + |u|ᵀ|D||v|)/value. 0 at
     /// ω = ∞, where G = D exactly.
-    fn evaluation_error(&self, omega: f64, value: f64) -> Result<f64> {
+    ///
+    /// # Errors
+    /// [`NormError::SingularValues`] when jω is a pole or a decomposition fails.
+    pub fn evaluation_error(&self, omega: f64, value: f64) -> Result<f64> {
         let n = self.a.nrows();
         if !omega.is_finite() || n == 0 || value <= 0.0 {
             return Ok(0.0);
         }
-        let mut shifted = self.a.map(|v| Complex::new(-v, 0.0));
+        let c = |m: &DMatrix<f64>| m.map(|v| Complex::new(v, 0.0));
+        let mut shifted = -c(&self.a);
         for i in 0..n {
             shifted[(i, i)] += Complex::new(0.0, omega);
         }
-        let x = shifted
-            .clone()
+        let fail = NormError::SingularValues { omega };
+        let lu = shifted.clone().lu();
+        let x = lu.solve(&c(&self.b)).ok_or(fail.clone())?;
+        let g = c(&self.c) * &x + c(&self.d);
+        let svd =
+            nalgebra::SVD::try_new(g, true, true, f64::EPSILON, 10_000).ok_or(fail.clone())?;
+        let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+            return Err(fail.into());
+        };
+        let top = svd.singular_values.imax();
+        let u1 = u.column(top).into_owned();
+        let v1 = v_t.row(top).adjoint();
+        let q = &x * &v1;
+        let y = shifted
+            .adjoint()
             .lu()
-            .solve(&self.b.map(|v| Complex::new(v, 0.0)))
-            .ok_or(NormError::SingularValues { omega })?;
-        let svd = nalgebra::SVD::try_new(shifted, false, false, f64::EPSILON, 10_000)
-            .ok_or(NormError::SingularValues { omega })?;
-        let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
-        let smin = svd
-            .singular_values
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
-        if smin.is_nan() || smin <= 0.0 {
-            return Ok(f64::INFINITY);
+            .solve(&(c(&self.c).adjoint() * &u1))
+            .ok_or(fail)?;
+        let abs_v = |m: &nalgebra::DVector<Complex<f64>>| m.map(|z| z.norm());
+        let abs_m = |m: &DMatrix<Complex<f64>>| m.map(|z| z.norm());
+        let (ay, aq, au, av) = (abs_v(&y), abs_v(&q), abs_v(&u1), abs_v(&v1));
+        let (ac, ab, ad) = (self.c.abs(), self.b.abs(), self.d.abs());
+        let sensitivity = ay.dot(&(abs_m(&shifted) * &aq))
+            + au.dot(&(&ac * &aq))
+            + ay.dot(&(&ab * &av))
+            + au.dot(&(&ad * &av));
+        Ok(4.0 * n as f64 * f64::EPSILON * sensitivity / value)
+    }
+
+    /// Whether ‖G‖∞ ≤ `level`, by one Hamiltonian test at that level (docs/method.md
+    /// §10): [`NormTest::Proved`] when no candidate crossing raises σ_max above it (up to
+    /// the eigenvalue error bounds of the module docs),
+    /// [`NormTest::Refuted`] with a frequency where σ_max exceeds it,
+    /// [`NormTest::Undecided`] when the Hamiltonian eigenvalues are too ill-conditioned
+    /// to place the crossings. Cheaper than [`StateSpace::hinf_norm`] when only a bound
+    /// is needed (the certificates of §11).
+    ///
+    /// # Errors
+    /// As [`StateSpace::hinf_norm`]; `level` must be > σ_max(D) and finite.
+    pub fn norm_test(&self, level: f64) -> Result<NormTest> {
+        self.require_hurwitz()?;
+        crate::error::require_positive("norm_test.level", level)?;
+        if self.c.nrows() == 0 || self.b.ncols() == 0 {
+            return Ok(NormTest::Proved {
+                omega: 0.0,
+                gain: 0.0,
+            });
         }
-        let absolute = smax / smin * self.c.norm() * x.norm() + self.d.norm();
-        Ok(10.0 * n as f64 * f64::EPSILON * absolute / value)
+        let (lower, at) = self.initial_lower_bound()?;
+        if lower > level {
+            return Ok(NormTest::Refuted {
+                omega: at,
+                gain: lower,
+            });
+        }
+        let probe = self.probe(level, (at, lower))?;
+        Ok(if probe.best.1 > level {
+            NormTest::Refuted {
+                omega: probe.best.0,
+                gain: probe.best.1,
+            }
+        } else if probe.unresolved {
+            NormTest::Undecided
+        } else {
+            NormTest::Proved {
+                omega: probe.best.0,
+                gain: probe.best.1,
+            }
+        })
+    }
+
+    /// One Hamiltonian test at level γ: 0 and every candidate crossing, ascending
+    /// (σ_max − γ keeps its sign between two consecutive points, so testing each point
+    /// and each midpoint finds every interval where σ_max > γ, module docs), each
+    /// candidate known only to within a window searched over the window; the best
+    /// (ω, σ_max) found, starting from `best`.
+    fn probe(&self, gamma: f64, mut best: (f64, f64)) -> Result<Probe> {
+        let candidates = self.crossing_candidates(gamma)?;
+        let mut points = vec![0.0];
+        points.extend(candidates.iter().map(|c| c.omega));
+        points.sort_by(f64::total_cmp);
+        points.dedup();
+        for pair in points.windows(2) {
+            for w in [0.5 * (pair[0] + pair[1]), pair[1]] {
+                let g = self.gain_at(w)?;
+                if g > best.1 {
+                    best = (w, g);
+                }
+            }
+        }
+        let mut unresolved = false;
+        for c in candidates.iter().filter(|c| c.radius > 1e-9 * c.omega) {
+            let (lo, hi) = ((c.omega - c.radius).max(0.0), c.omega + c.radius);
+            let wide = c.radius > 1e-3 * hi;
+            unresolved |= wide;
+            let (w, g) = if wide {
+                self.sampled_peak(lo, hi)?
+            } else {
+                self.golden_peak(lo, hi)?
+            };
+            if g > best.1 {
+                best = (w, g);
+            }
+        }
+        Ok(Probe {
+            best,
+            unresolved,
+            points,
+        })
     }
 
     /// max{σ_max(D), σ_max(G(jω))} over ω = 0 and the pole frequencies |p| and |Im p|
@@ -527,7 +651,6 @@ impl StateSpace {
     fn crossing_candidates(&self, gamma: f64) -> Result<Vec<Crossing>> {
         let h = self.hamiltonian(gamma)?;
         let h = crate::hinf::eigen::balanced(&h).unwrap_or(h);
-        let scale = h.norm().max(f64::MIN_POSITIVE);
         let backward = eigen::backward_error(&h);
         let mut out = Vec::new();
         for l in eigen::eigenvalues(&h, "the Hamiltonian matrix (10.2)").map_err(NormError::from)? {
@@ -537,14 +660,13 @@ impl StateSpace {
             let re = l.re.abs();
             let radius = if re <= 1e-10 * l.norm() + backward {
                 re.max(backward)
-            } else if re <= 1e-2 * l.norm() + 10.0 * f64::EPSILON.sqrt() * scale {
-                let error = eigen::eigenvalue_error_bound(&h, l);
-                if re > error {
+            } else {
+                // Every eigenvalue has |λ| ≤ ‖H‖: no window need reach beyond it.
+                let error = eigen::eigenvalue_error_bound(&h, l).min(h.norm());
+                if error.is_nan() || re > error {
                     continue;
                 }
                 error
-            } else {
-                continue;
             };
             // The true eigenvalue jω lies within `radius` of λ, so ω within
             // Im λ ± radius (a real λ near 0: ω ∈ [0, radius]).
@@ -554,6 +676,27 @@ impl StateSpace {
             });
         }
         Ok(out)
+    }
+
+    /// The largest σ_max(G(jω)) on \[lo, hi\] over 64 logarithmically spaced samples
+    /// (from hi·10⁻⁶ when lo is smaller), refined by golden section between the best
+    /// sample's neighbours: for windows too wide for σ_max to be unimodal in them.
+    fn sampled_peak(&self, lo: f64, hi: f64) -> Result<(f64, f64)> {
+        let start = lo.max(hi * 1e-6);
+        let ratio = (hi / start).powf(1.0 / 63.0);
+        let grid: Vec<f64> = (0..64).map(|k| start * ratio.powi(k)).collect();
+        let mut best = (lo, self.gain_at(lo)?);
+        let mut at = 0;
+        for (k, &w) in grid.iter().enumerate() {
+            let g = self.gain_at(w)?;
+            if g > best.1 {
+                (best, at) = ((w, g), k);
+            }
+        }
+        let left = if at == 0 { lo } else { grid[at - 1] };
+        let right = grid[(at + 1).min(grid.len() - 1)];
+        let refined = self.golden_peak(left, right)?;
+        Ok(if refined.1 > best.1 { refined } else { best })
     }
 
     /// Maximises σ_max(G(jω)) on \[lo, hi\] by golden section.

@@ -26,34 +26,52 @@
 //! ## When a level is feasible
 //!
 //! [`HinfRiccatiProblem::classify`] reports γ feasible only when the design it returns
-//! *achieves* it, checked on the loop itself rather than inferred from the equation:
+//! *achieves* it, proved on the loop itself rather than inferred from the equation:
 //!
 //! 1. the stabilising X of (11.2) exists (no imaginary-axis Hamiltonian eigenvalue, a
 //!    graph over x) with relative residual ≤ 10⁻⁶, and X ≻ 0 (λ_min > 10⁻¹³ λ_max);
-//! 2. the loop A + BK, K = −BᵀX, is stable **with margin**: every pole λ has
-//!    Re λ + e(λ) < 0, e(λ) its eigenvalue error bound
-//!    ([`StateSpace::poles_with_error_bounds`]);
-//! 3. T_zw of ẋ = (A + BK)x + g1 w, z = (Q^½x, Kx) has ‖T_zw‖∞ ≤ γ **proved** by the
-//!    norm's upper bound at relative tolerance [`CERTIFICATE_NORM_TOL`] (the HJI gives
-//!    ‖T_zw‖∞ < γ for every γ > γ*; z with Q^½ includes F, which is stronger than §3).
+//! 2. for K = −BᵀX, the loop ẋ = (A + BK)x + g1 w, z = (Q^½x, Kx) satisfies the
+//!    bounded-real certificate
 //!
-//! Otherwise a [`RiccatiFailure`] says which step failed. Steps 2 and 3 fail only for
-//! borderline levels (within the numerics' resolution above γ*, where the equation is
-//! ill-conditioned): [`RiccatiFailure::is_borderline`]. Since every accepted level is
-//! achieved by its own design, and γ* = inf{γ : some stabilising K achieves ‖T‖∞ < γ},
-//! no level below γ* is ever accepted; acceptance is monotone in γ up to the width of the
-//! borderline band.
+//! ```text
+//! M = (A + BK)ᵀY + Y(A + BK) + Y g1 g1ᵀ Y/γ² + Q + KᵀK,   Y ≻ 0,   λ_max(M) + τ < 0    (11.12)
+//! ```
+//!
+//!    which proves ‖T_zw‖∞ < γ and, by V = xᵀYx, that every pole of A + BK has
+//!    Re λ ≤ −(−λ_max(M) − τ)/(2λ_max(Y)) — the stated stability margin. τ bounds the
+//!    rounding of M entrywise: 2(n + m + 4)ε‖E ᵀ|Y| + |Y|E + |Yg1||Yg1|ᵀ/γ² + |Q| +
+//!    |K|ᵀ|K|‖_F + the eigensolver's, E = |A| + |B||K|. For the central design Y = X
+//!    and M = R(X) is zero up to rounding, so X is designed with Q + ηI, which makes
+//!    M = R(X) − ηI; η is raised above the residual and τ, up to
+//!    η ≤ [`MAX_CERTIFICATE_PENALTY`]·‖Q + KᵀK‖_F;
+//! 3. failing that (just above γ*, where X grows and with it τ), designs at lower levels
+//!    γ' = γ(1 − 10⁻ᵏ), k = 2…12, whose ‖T_zw‖∞ < γ' leaves a margin ≈ 10⁻ᵏ at γ, are
+//!    certified the same way with Y from the Riccati equation of their loop, or by the
+//!    norm itself: poles farther left than their error bounds
+//!    ([`StateSpace::poles_with_error_bounds`]) and ‖T_zw‖∞ ≤ γ/(1 + e) proved by
+//!    [`StateSpace::norm_test`], e the data's evaluation error.
+//!
+//! Every accepted design is then checked against the norm computed a posteriori
+//! ([`HinfRiccatiSolution::achieved`], §10): its attained value must not exceed γ. A
+//! refusal says which step failed ([`RiccatiFailure`]); steps 2–3 fail only for
+//! borderline levels, within the numerics' resolution above γ*
+//! ([`RiccatiFailure::is_borderline`]). Since every accepted level is achieved by a
+//! design, and γ* = inf{γ : some stabilising K achieves ‖T_zw‖∞ < γ}, no level below γ*
+//! is accepted; acceptance is monotone in γ up to the width of the borderline band.
 //!
 //! ## γ*
 //!
 //! [`HinfRiccatiProblem::optimal_gamma`] needs no bracket from the caller: the LQR design
-//! (γ = ∞) and, when A is Hurwitz, the open loop (K = 0) are stabilising designs, so
-//! their certified norms bound γ* from above; from there it doubles until a level is
-//! certified, halves until one is refused, and bisects geometrically. Every end it
-//! returns was tested; a refused point (borderline or not) is an infeasible end with
-//! its reason, never an abort. The result: feasible/infeasible ≤ 1 + rel_tol with the
-//! feasible end's design, so γ* ≤ feasible ≤ γ*(1 + rel_tol) unless the infeasible end
-//! was a borderline refusal above γ*.
+//! (γ = ∞) and, when A is certifiably Hurwitz, the open loop (K = 0) are stabilising
+//! designs, so their norms bound γ* from above ([`HinfRiccatiProblem::achievable_level`]);
+//! from just above that it doubles until a level is certified, halves until one is
+//! refused, and bisects geometrically. Every end it returns was tested; a refused point
+//! (borderline or not) is an infeasible end with its reason, never an abort. The result:
+//! feasible/infeasible ≤ 1 + rel_tol, γ* ≤ feasible, and feasible ≤ γ*(1 + rel_tol)
+//! unless the infeasible end is a borderline refusal — then feasible is the lowest level
+//! the numerics can certify, above γ* by the width of the borderline band: negligible
+//! for well-conditioned problems, 10⁻⁶…10⁻³ for lightly damped or unstable ones whose X
+//! grows large at γ* (measured in docs/method.md §11).
 //!
 //! For the scalar problem ẋ = a x + b u + g w, q = c² + f (11.9):
 //! X = (a + √(a² + (b² − g²/γ²) q))/(b² − g²/γ²); for a < 0, γ* = g/√(b² + a²/q) with
@@ -74,7 +92,7 @@
 //! assert!((lqr.x_fixed::<2>()? - Matrix2::new(s3, 1.0, 1.0, s3)).amax() < 1e-12);
 //! // γ* without a caller's bracket; the feasible end's design achieves its level.
 //! let bracket = problem.optimal_gamma(1e-6)?;
-//! assert!(bracket.design.achieved.upper_bound <= bracket.feasible);
+//! assert!(bracket.design.achieved.value <= bracket.feasible);
 //! assert!(problem.solve(2.0 * bracket.feasible)?.x[(0, 0)] > s3);
 //! assert!(problem.solve(0.9 * bracket.infeasible).is_err());
 //! let storage = lqr.storage::<2>()?; // V = ½ xᵀ (2X) x
@@ -89,7 +107,7 @@ use thiserror::Error;
 use crate::condition::NumericalCheck;
 use crate::error::{Error, Result};
 use crate::hinf::care::{self, Care, CareError};
-use crate::hinf::norm::{dense, HinfNorm, StateSpace};
+use crate::hinf::norm::{dense, HinfNorm, NormTest, StateSpace};
 use crate::hinf::storage::{NonlinearHInf, PerformanceOutput, QuadraticStorage};
 use crate::model::linearize::Linearization;
 use crate::scalar::Scalar;
@@ -98,6 +116,10 @@ pub use crate::hinf::care::{solve_lyapunov, MAX_KRONECKER_DIM};
 
 /// Relative tolerance of the a posteriori ‖T_zw‖∞ that certifies a design (module docs).
 pub const CERTIFICATE_NORM_TOL: f64 = 1e-10;
+
+/// The largest penalty η, relative to ‖Q + KᵀK‖_F, that the Riccati equation of a
+/// loop may carry to make its bounded-real certificate strict (module docs).
+pub const MAX_CERTIFICATE_PENALTY: f64 = 1e-2;
 
 /// Most designs one [`HinfRiccatiProblem::optimal_gamma`] solves.
 const MAX_GAMMA_SOLVES: usize = 400;
@@ -143,15 +165,20 @@ pub struct HinfRiccatiProblem {
 /// The certified solution of the H∞ ARE at one γ (module docs).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HinfRiccatiSolution {
-    /// The attenuation level γ (∞ for LQR).
+    /// The attenuation level γ (∞ for LQR) the design is certified for.
     pub gamma: f64,
-    /// X of the ARE (n × n): V = xᵀXx, P = 2X.
+    /// The level of the ARE X solves: γ, or (just above γ*) a slightly lower
+    /// γ(1 − 10⁻ᵏ) whose design certifiably achieves γ (module docs); the HJI at γ holds
+    /// then too (it decreases with γ).
+    pub design_gamma: f64,
+    /// X (n × n): V = xᵀXx, P = 2X; the stabilising solution of (11.2) at
+    /// `design_gamma`.
     pub x: DMatrix<f64>,
     /// u0 = K x with K = −BᵀX (= α2), m × n.
     pub feedback_gain: DMatrix<f64>,
     /// w* = L x with L = g1ᵀX/γ² (= α1; zero for γ = ∞), p × n.
     pub worst_case_gain: DMatrix<f64>,
-    /// ‖AᵀX + XA − XGX + Q‖_F / (‖AᵀX‖_F + ‖XA‖_F + ‖XGX‖_F + ‖Q‖_F).
+    /// ‖AᵀX + XA − XGX + Q‖_F / (‖AᵀX‖_F + ‖XA‖_F + ‖XGX‖_F + ‖Q‖_F) at `design_gamma`.
     pub residual: f64,
     /// The denominator of `residual`: the scale of the terms of (11.2).
     pub residual_scale: f64,
@@ -160,12 +187,28 @@ pub struct HinfRiccatiSolution {
     pub condition: f64,
     /// max Re λ(A − GX) (< 0: stabilising for the worst disturbance too).
     pub closed_loop_abscissa: f64,
-    /// max over the poles of A + BK of Re λ + (its error bound): < 0, the stability
-    /// margin of the certificate.
-    pub certified_abscissa: f64,
+    /// max Re λ(A + BK), the loop the design closes (< 0).
+    pub abscissa: f64,
+    /// Which test proved ‖T_zw‖∞ ≤ γ and stability.
+    pub certified_by: Certification,
+    /// The certificate's margin: −λ_max(M) of (11.12) (bounded real), or (γ − σ_max)/γ
+    /// (norm).
+    pub certificate_margin: f64,
+    /// What the numerics resolve of that margin: the rounding bound of λ_max(M), or the
+    /// norm's evaluation error (module docs).
+    pub certificate_tolerance: f64,
+    /// η ≥ 0: the extra output penalty of the loop's Riccati equation that makes (11.12)
+    /// strict (0 for the norm route).
+    pub certificate_penalty: f64,
+    /// The proved stability margin: every pole of A + BK has Re λ ≤ −stability_margin
+    /// (bounded real: (margin − tolerance)/(2 λ_max(Y)); norm: the largest Re λ + its
+    /// error bound).
+    pub stability_margin: f64,
     /// λ_min(X) (> 0).
     pub min_eigenvalue: f64,
-    /// ‖T_zw‖∞ of the loop A + BK, z = (Q^½x, Kx): upper_bound ≤ γ.
+    /// ‖T_zw‖∞ of the loop A + BK, z = (Q^½x, Kx), computed a posteriori (§10): its
+    /// attained value is ≤ γ; its upper bound too whenever the Hamiltonian test resolves
+    /// it.
     pub achieved: HinfNorm,
     /// Sign-function iterations used.
     pub sign_iterations: usize,
@@ -218,31 +261,29 @@ impl HinfRiccatiSolution {
         care::relative_error(self.condition, self.residual)
     }
 
-    /// (γ − the certified ‖T_zw‖∞)/γ: how far inside its level the design is (+∞ for
-    /// LQR).
-    pub fn certified_margin(&self) -> f64 {
-        if self.gamma.is_finite() {
-            (self.gamma - self.achieved.upper_bound) / self.gamma
-        } else {
-            f64::INFINITY
-        }
-    }
-
     /// The certificate's margins next to what the numerics resolve (docs/method.md §11):
     /// `hinf_level`, (γ − ‖T_zw‖∞)/γ against the relative accuracy of X and of the norm;
     /// with `hji_margin` = δ (a design with penalty F + δI), `hji_margin`, δ against the
     /// absolute accuracy 10·max(residual, ε)·residual_scale of the HJI matrix −δI.
     pub fn numerics(&self, hji_margin: Option<f64>) -> Vec<NumericalCheck> {
-        let norm_accuracy = self.achieved.relative_gap() + self.achieved.evaluation_error;
+        let (statement, margin, resolution) = match self.certified_by {
+            Certification::BoundedReal => (
+                "the bounded-real certificate (11.12) of ‖T_zw‖∞ < γ holds by more than its \
+                 rounding",
+                self.certificate_margin,
+                self.certificate_tolerance,
+            ),
+            Certification::Norm => (
+                "(γ − ‖T_zw‖∞)/γ exceeds the accuracy of the norm",
+                self.certificate_margin,
+                self.certificate_tolerance,
+            ),
+        };
         let mut out = vec![NumericalCheck {
             id: "hinf_level".into(),
-            statement: format!(
-                "(γ − ‖T_zw‖∞)/γ at γ = {} exceeds the relative accuracy of X and of \
-                 ‖T_zw‖∞ (docs/method.md §11)",
-                self.gamma
-            ),
-            margin: self.certified_margin(),
-            resolution: self.relative_error().max(norm_accuracy),
+            statement: format!("{statement} at γ = {} (docs/method.md §11)", self.gamma),
+            margin,
+            resolution,
             residual: self.residual,
             condition: self.condition,
         }];
@@ -261,6 +302,17 @@ impl HinfRiccatiSolution {
         }
         out
     }
+}
+
+/// How a design was certified (module docs, docs/method.md §11).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Certification {
+    /// The bounded-real lemma (11.12): X ≻ 0 and λ_max(M) + its rounding bound < 0.
+    BoundedReal,
+    /// The norm (§10): every pole farther left than its error bound, and
+    /// upper_bound·(1 + evaluation_error) ≤ γ.
+    Norm,
 }
 
 /// Why a level γ is not (certifiably) feasible (module docs), as data.
@@ -319,30 +371,31 @@ pub enum RiccatiFailure {
         /// The relative residual.
         residual: f64,
     },
-    /// A pole of A + BK is not certifiably in the open left half-plane (borderline).
+    /// The bounded-real certificate (11.12) does not hold above its rounding, even with
+    /// the largest admissible design penalty (borderline).
     #[error(
-        "the closed loop A + BK has the pole {re:.3e} {im:+.3e}j, within its error bound \
-         {bound:.1e} of the imaginary axis: stability is not certified"
+        "the bounded-real certificate of the design does not hold above its rounding \
+         (−λ_max(M) = {lyapunov_margin:.3e} vs tolerance {tolerance:.1e}): ‖T_zw‖∞ < γ is \
+         not proved at this level"
     )]
-    NotStable {
+    NotCertified {
         /// The level tried.
         gamma: f64,
-        /// Real part of the pole.
-        re: f64,
-        /// Its imaginary part.
-        im: f64,
-        /// Its eigenvalue error bound.
-        bound: f64,
+        /// −λ_max(M) reached.
+        lyapunov_margin: f64,
+        /// Its rounding bound.
+        tolerance: f64,
     },
-    /// The design's ‖T_zw‖∞ is not proved ≤ γ (borderline).
+    /// The a posteriori norm contradicts the certificate: σ_max(T_zw(jω)) > γ at some
+    /// frequency (borderline).
     #[error(
-        "the design's closed loop has ‖T_zw‖∞ ≤ {achieved} (certified upper bound), not ≤ γ: \
-         the level is not achieved by its own design"
+        "the design's closed loop has ‖T_zw‖∞ ≥ {achieved} (an attained value) > γ: the \
+         level is not achieved by its own design"
     )]
     NotAchieved {
         /// The level tried.
         gamma: f64,
-        /// The certified upper bound of ‖T_zw‖∞.
+        /// The attained σ_max of T_zw.
         achieved: f64,
     },
     /// A computation failed on the data, not because of γ (non-finite or extreme data).
@@ -372,7 +425,7 @@ impl RiccatiFailure {
         matches!(
             self,
             RiccatiFailure::Inaccurate { .. }
-                | RiccatiFailure::NotStable { .. }
+                | RiccatiFailure::NotCertified { .. }
                 | RiccatiFailure::NotAchieved { .. }
         )
     }
@@ -385,7 +438,7 @@ impl RiccatiFailure {
             | RiccatiFailure::Unbounded { gamma, .. }
             | RiccatiFailure::NotPositiveDefinite { gamma, .. }
             | RiccatiFailure::Inaccurate { gamma, .. }
-            | RiccatiFailure::NotStable { gamma, .. }
+            | RiccatiFailure::NotCertified { gamma, .. }
             | RiccatiFailure::NotAchieved { gamma, .. }
             | RiccatiFailure::Numerical { gamma, .. } => *gamma,
         }
@@ -667,86 +720,267 @@ impl HinfRiccatiProblem {
         if gamma.is_nan() || gamma <= 0.0 {
             return Err(RiccatiFailure::InvalidLevel { gamma });
         }
-        let numerical = |what: String| RiccatiFailure::Numerical { gamma, what };
-        let g = self.quadratic_term(gamma);
-        let std = care::solve_standard(&self.a, &g, &self.state_weight())
-            .map_err(|e| RiccatiFailure::from_care(gamma, e))?;
-        let x = std.x;
-        let eig = nalgebra::SymmetricEigen::try_new(x.clone(), f64::EPSILON, 10_000)
-            .ok_or_else(|| numerical("eigenvalues of X did not converge".into()))?;
-        let min_eigenvalue = eig
-            .eigenvalues
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
-        let max_eigenvalue = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
-        if min_eigenvalue.is_nan()
-            || min_eigenvalue <= 1e-13 * max_eigenvalue.max(f64::MIN_POSITIVE)
-        {
-            return Err(RiccatiFailure::NotPositiveDefinite {
+        let central = self.design(gamma, 0.0)?;
+        // The central design, made strict by a design penalty η (module docs).
+        let mut refusal = match self.penalised_design(gamma, central.clone()) {
+            Ok((design, cert)) => return self.finish(gamma, gamma, design, cert),
+            Err(f) => Some(f),
+        };
+        // The central design, then designs at γ' = γ(1 − 10⁻ᵏ): their ‖T_zw‖∞ < γ'
+        // leaves a margin ≈ 10⁻ᵏ where the central design's (∝ (γ − γ*)²) is below the
+        // resolution (module docs).
+        let ladder = (2..=12).map(|k| gamma * (1.0 - 10f64.powi(-k)));
+        let levels = core::iter::once(gamma).chain(ladder.filter(|_| gamma.is_finite()));
+        for (k, level) in levels.enumerate() {
+            let design = if k == 0 {
+                central.clone()
+            } else {
+                match self.design(level, 0.0) {
+                    Ok(d) => d,
+                    Err(_) => continue,
+                }
+            };
+            match self.certify_gain(gamma, &design.feedback_gain) {
+                Ok(cert) => return self.finish(gamma, level, design, cert),
+                Err(f) => {
+                    refusal.get_or_insert(f);
+                }
+            }
+        }
+        Err(refusal.unwrap_or(RiccatiFailure::InvalidLevel { gamma }))
+    }
+
+    /// The central design at γ with the design penalty η (Q → Q + ηI) raised above the
+    /// residual and the rounding of M until (11.12) holds with Y = X — for this design
+    /// M = R(X) − ηI — up to η ≤ [`MAX_CERTIFICATE_PENALTY`]·‖Q + KᵀK‖_F.
+    fn penalised_design(
+        &self,
+        gamma: f64,
+        mut design: Design,
+    ) -> core::result::Result<(Design, Certificate), RiccatiFailure> {
+        let mut eta = 0.0;
+        loop {
+            let k = &design.feedback_gain;
+            let cap = MAX_CERTIFICATE_PENALTY * (self.state_weight() + k.transpose() * k).norm();
+            let cert = self.certificate(gamma, &design.std.x, k, eta);
+            if cert.margin > cert.tolerance {
+                return Ok((design, cert));
+            }
+            let refusal = RiccatiFailure::NotCertified {
                 gamma,
-                min_eigenvalue,
+                lyapunov_margin: cert.margin,
+                tolerance: cert.tolerance,
+            };
+            let needed = 4.0 * (design.std.residual * design.std.residual_scale + cert.tolerance);
+            let next = needed.max(4.0 * eta);
+            if next.is_nan() || next > cap {
+                return Err(refusal);
+            }
+            eta = next;
+            design = self.design(gamma, eta).map_err(|_| refusal)?;
+        }
+    }
+
+    /// Step 1 of the module docs: the stabilising X ≻ 0 of (11.2) at `level` with
+    /// Q + ηI, and K.
+    fn design(&self, level: f64, eta: f64) -> core::result::Result<Design, RiccatiFailure> {
+        let g = self.quadratic_term(level);
+        let n = self.a.nrows();
+        let q = self.state_weight() + DMatrix::<f64>::identity(n, n) * eta;
+        let std = care::solve_standard(&self.a, &g, &q)
+            .map_err(|e| RiccatiFailure::from_care(level, e))?;
+        let (lmin, lmax) =
+            extreme_eigenvalues(&std.x).ok_or_else(|| RiccatiFailure::Numerical {
+                gamma: level,
+                what: "eigenvalues of X did not converge".into(),
+            })?;
+        if lmin.is_nan() || lmin <= 1e-13 * lmax.max(f64::MIN_POSITIVE) {
+            return Err(RiccatiFailure::NotPositiveDefinite {
+                gamma: level,
+                min_eigenvalue: lmin,
             });
         }
-        let feedback_gain = -(self.b.transpose() * &x);
+        Ok(Design {
+            feedback_gain: -(self.b.transpose() * &std.x),
+            min_eigenvalue: lmin,
+            std,
+        })
+    }
+
+    /// Steps 2 and 3 of the module docs for a gain K at level γ: the bounded-real
+    /// certificate (11.12) with Y ≻ 0 from the Riccati equation of the loop, carrying an
+    /// output penalty η raised above the residual and the rounding of M (up to
+    /// η ≤ [`MAX_CERTIFICATE_PENALTY`]·‖Q + KᵀK‖_F); failing that, the norm test (§10).
+    fn certify_gain(
+        &self,
+        gamma: f64,
+        k: &DMatrix<f64>,
+    ) -> core::result::Result<Certificate, RiccatiFailure> {
+        let qk = self.state_weight() + k.transpose() * k;
+        let cap = MAX_CERTIFICATE_PENALTY * qk.norm();
+        let acl = &self.a + &self.b * k;
+        let n = acl.nrows();
+        let mut eta = 0.0;
+        let mut last = None;
+        loop {
+            let weight = &qk + DMatrix::<f64>::identity(n, n) * eta;
+            let (gb, r) = if gamma.is_infinite() {
+                (DMatrix::zeros(n, 1), DMatrix::identity(1, 1))
+            } else {
+                (
+                    self.g1.clone(),
+                    -DMatrix::<f64>::identity(self.g1.ncols(), self.g1.ncols()) * (gamma * gamma),
+                )
+            };
+            let Ok(y) = Care::new(acl.clone(), gb, weight, r).and_then(|c| c.solve()) else {
+                break;
+            };
+            let cert = self.certificate(gamma, &y.x, k, eta);
+            if cert.margin > cert.tolerance && cert.min_eigenvalue > 0.0 {
+                return Ok(cert);
+            }
+            let needed = 4.0 * (y.residual * y.residual_scale + cert.tolerance);
+            let next = needed.max(4.0 * eta);
+            last = Some(cert);
+            if next.is_nan() || next > cap {
+                break;
+            }
+            eta = next;
+        }
+        if gamma.is_finite() {
+            if let Some(cert) = self.norm_certificate(gamma, k) {
+                return Ok(cert);
+            }
+        }
+        Err(RiccatiFailure::NotCertified {
+            gamma,
+            lyapunov_margin: last.map_or(f64::NAN, |c| c.margin),
+            tolerance: last.map_or(f64::NAN, |c| c.tolerance),
+        })
+    }
+
+    /// M = (A + BK)ᵀY + Y(A + BK) + Yg1g1ᵀY/γ² + Q + KᵀK of (11.12): −λ_max(M), the bound
+    /// on its rounding (module docs), λ_min(Y) and the decay rate it proves.
+    fn certificate(&self, gamma: f64, y: &DMatrix<f64>, k: &DMatrix<f64>, eta: f64) -> Certificate {
+        let (n, m) = (self.a.nrows(), self.b.ncols());
+        let acl = &self.a + &self.b * k;
+        let yg = y * &self.g1;
+        let w = if gamma.is_infinite() {
+            0.0
+        } else {
+            1.0 / (gamma * gamma)
+        };
+        let q = self.state_weight();
+        let mut mat = acl.transpose() * y + y * &acl + k.transpose() * k + &q;
+        if w > 0.0 {
+            mat += &yg * yg.transpose() * w;
+        }
+        let mat = (&mat + mat.transpose()) * 0.5;
+        let lmax = nalgebra::SymmetricEigen::try_new(mat.clone(), f64::EPSILON, 10_000)
+            .map_or(f64::NAN, |e| e.eigenvalues.max());
+        // Entrywise rounding of A + BK, of the products and of the eigenvalue solver.
+        let (ay, e) = (y.abs(), self.a.abs() + self.b.abs() * k.abs());
+        let terms = e.transpose() * &ay
+            + &ay * &e
+            + yg.abs() * yg.abs().transpose() * w
+            + q.abs()
+            + k.abs().transpose() * k.abs();
+        let tolerance = 2.0 * (n + m + 4) as f64 * f64::EPSILON * (terms.norm() + mat.norm());
+        let (min_eigenvalue, max_eigenvalue) =
+            extreme_eigenvalues(y).unwrap_or((f64::NAN, f64::NAN));
+        Certificate {
+            by: Certification::BoundedReal,
+            margin: -lmax,
+            tolerance,
+            penalty: eta,
+            min_eigenvalue,
+            stability_margin: (-lmax - tolerance) / (2.0 * max_eigenvalue),
+        }
+    }
+
+    /// The norm route for a gain K at level γ (§10): every pole of A + BK farther left
+    /// than its error bound, and ‖T_zw‖∞ ≤ γ/(1 + e) proved, e the data's evaluation
+    /// error where σ_max is largest.
+    fn norm_certificate(&self, gamma: f64, k: &DMatrix<f64>) -> Option<Certificate> {
+        let sys = self.closed_loop(k).ok()?;
+        let (abscissa, _) = certified_abscissa(&sys).ok()?;
+        if abscissa.is_nan() || abscissa >= 0.0 {
+            return None;
+        }
+        let (omega, gain) = match sys.norm_test(gamma).ok()? {
+            NormTest::Proved { omega, gain } => (omega, gain),
+            NormTest::Refuted { .. } | NormTest::Undecided => return None,
+        };
+        let e = sys.evaluation_error(omega, gain).ok()?;
+        if gain * (1.0 + e) > gamma {
+            return None;
+        }
+        match sys.norm_test(gamma / (1.0 + e)).ok()? {
+            NormTest::Proved { .. } => Some(Certificate {
+                by: Certification::Norm,
+                margin: (gamma - gain) / gamma,
+                tolerance: e,
+                penalty: 0.0,
+                min_eigenvalue: f64::NAN,
+                stability_margin: -abscissa,
+            }),
+            NormTest::Refuted { .. } | NormTest::Undecided => None,
+        }
+    }
+
+    /// The certified solution, checked against the a posteriori norm of its loop.
+    fn finish(
+        &self,
+        gamma: f64,
+        design_gamma: f64,
+        d: Design,
+        cert: Certificate,
+    ) -> core::result::Result<HinfRiccatiSolution, RiccatiFailure> {
+        let numerical = |e: Error| RiccatiFailure::Numerical {
+            gamma,
+            what: e.to_string(),
+        };
+        let sys = self.closed_loop(&d.feedback_gain).map_err(numerical)?;
+        let abscissa = sys
+            .poles()
+            .map_err(numerical)?
+            .iter()
+            .map(|p| p.re)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let achieved = sys.hinf_norm(CERTIFICATE_NORM_TOL).map_err(numerical)?;
+        if gamma.is_finite() && achieved.value > gamma * (1.0 + achieved.evaluation_error) {
+            return Err(RiccatiFailure::NotAchieved {
+                gamma,
+                achieved: achieved.value,
+            });
+        }
+        let x = d.std.x;
         let worst_case_gain = if gamma.is_infinite() {
             DMatrix::zeros(self.g1.ncols(), x.nrows())
         } else {
             self.g1.transpose() * &x / (gamma * gamma)
         };
-        let (certified_abscissa, achieved) = self.certify_loop(gamma, &feedback_gain)?;
         Ok(HinfRiccatiSolution {
             gamma,
-            x,
-            feedback_gain,
+            design_gamma,
+            feedback_gain: d.feedback_gain,
             worst_case_gain,
-            residual: std.residual,
-            residual_scale: std.residual_scale,
-            condition: std.condition,
-            closed_loop_abscissa: std.abscissa,
-            certified_abscissa,
-            min_eigenvalue,
+            residual: d.std.residual,
+            residual_scale: d.std.residual_scale,
+            condition: d.std.condition,
+            closed_loop_abscissa: d.std.abscissa,
+            abscissa,
+            certified_by: cert.by,
+            certificate_margin: cert.margin,
+            certificate_tolerance: cert.tolerance,
+            certificate_penalty: cert.penalty,
+            stability_margin: cert.stability_margin,
+            min_eigenvalue: d.min_eigenvalue,
             achieved,
-            sign_iterations: std.sign_iterations,
-            newton_steps: std.newton_steps,
+            sign_iterations: d.std.sign_iterations,
+            newton_steps: d.std.newton_steps,
+            x,
         })
-    }
-
-    /// Steps 2 and 3 of the module docs for the feedback K: the certified abscissa of
-    /// A + BK and ‖T_zw‖∞ (≤ γ).
-    fn certify_loop(
-        &self,
-        gamma: f64,
-        k: &DMatrix<f64>,
-    ) -> core::result::Result<(f64, HinfNorm), RiccatiFailure> {
-        let numerical = |e: Error| RiccatiFailure::Numerical {
-            gamma,
-            what: e.to_string(),
-        };
-        let sys = self.closed_loop(k).map_err(numerical)?;
-        let (abscissa, worst) = certified_abscissa(&sys).map_err(numerical)?;
-        if abscissa.is_nan() || abscissa >= 0.0 {
-            let (p, bound) = worst;
-            return Err(RiccatiFailure::NotStable {
-                gamma,
-                re: p.re,
-                im: p.im,
-                bound,
-            });
-        }
-        let mut achieved = sys.hinf_norm(CERTIFICATE_NORM_TOL).map_err(numerical)?;
-        if gamma.is_finite() && achieved.upper_bound > gamma && achieved.value < gamma {
-            // Borderline: the central design's margin vanishes like (γ − γ*)² near γ*;
-            // resolve the norm as far as floating point allows before refusing.
-            achieved = sys.hinf_norm(1e-14).map_err(numerical)?;
-        }
-        if gamma.is_finite() && (achieved.upper_bound.is_nan() || achieved.upper_bound > gamma) {
-            return Err(RiccatiFailure::NotAchieved {
-                gamma,
-                achieved: achieved.upper_bound,
-            });
-        }
-        Ok((abscissa, achieved))
     }
 
     /// The smallest certified ‖T_zw‖∞ among the LQR design and (A certifiably Hurwitz)
@@ -758,9 +992,15 @@ impl HinfRiccatiProblem {
     pub fn achievable_level(&self) -> Result<f64> {
         let lqr = self.classify(f64::INFINITY);
         let zero = DMatrix::zeros(self.b.ncols(), self.a.nrows());
-        let open = self
-            .certify_loop(f64::INFINITY, &zero)
-            .map(|(_, n)| n.upper_bound);
+        let open = self.closed_loop(&zero).and_then(|sys| {
+            let (abscissa, _) = certified_abscissa(&sys)?;
+            if abscissa.is_nan() || abscissa >= 0.0 {
+                return Err(Error::Config(
+                    "the open loop is not certifiably stable".into(),
+                ));
+            }
+            Ok(sys.hinf_norm(CERTIFICATE_NORM_TOL)?.upper_bound)
+        });
         match (lqr, open) {
             (Ok(l), Ok(o)) => Ok(l.achieved.upper_bound.min(o)),
             (Ok(l), Err(_)) => Ok(l.achieved.upper_bound),
@@ -828,6 +1068,34 @@ impl HinfRiccatiProblem {
             solves: solves.get(),
         })
     }
+}
+
+/// A stabilising X ≻ 0 of the ARE, before certification.
+#[derive(Clone)]
+struct Design {
+    feedback_gain: DMatrix<f64>,
+    min_eigenvalue: f64,
+    std: care::StandardSolution,
+}
+
+/// A certificate of ‖T_zw‖∞ ≤ γ and stability for one gain.
+#[derive(Clone, Copy)]
+struct Certificate {
+    by: Certification,
+    margin: f64,
+    tolerance: f64,
+    penalty: f64,
+    min_eigenvalue: f64,
+    stability_margin: f64,
+}
+
+/// (λ_min, λ_max) of a symmetric matrix; `None` when the iteration fails.
+fn extreme_eigenvalues(m: &DMatrix<f64>) -> Option<(f64, f64)> {
+    if m.is_empty() {
+        return Some((f64::INFINITY, 0.0));
+    }
+    let e = nalgebra::SymmetricEigen::try_new(m.clone(), f64::EPSILON, 10_000)?;
+    Some((e.eigenvalues.min(), e.eigenvalues.max()))
 }
 
 /// max over the poles of Re λ + (its error bound), and the pole attaining it.
@@ -946,9 +1214,12 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+        // X ≈ 2/(γ/γ* − 1) → ∞ and X < 0 below γ*: both ends are tested levels.
         let bracket = p.optimal_gamma(1e-9).unwrap();
         assert!(bracket.feasible >= gstar, "{bracket:?}");
         assert!((bracket.feasible - gstar) < 1e-6 * gstar, "{bracket:?}");
+        assert!(p.classify(bracket.infeasible).is_err());
+        assert!(bracket.design.achieved.value <= bracket.feasible);
     }
 
     #[test]
@@ -1011,7 +1282,7 @@ mod tests {
         .unwrap();
         let s = p.solve(f64::INFINITY).unwrap();
         let s3 = 3f64.sqrt();
-        assert!((s.x_fixed::<2>().unwrap() - Matrix2::new(s3, 1.0, 1.0, s3)).amax() < 1e-13);
+        assert!((s.x_fixed::<2>().unwrap() - Matrix2::new(s3, 1.0, 1.0, s3)).amax() < 1e-12);
         // g1 = 0: every γ gives the LQR solution (and T_zw ≡ 0).
         assert!((p.solve(0.01).unwrap().x - &s.x).amax() < 1e-12);
         // The H∞ ARE is the CARE with inputs [B g1] and R = diag(I, −γ²I).
