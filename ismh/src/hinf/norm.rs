@@ -75,6 +75,10 @@ use thiserror::Error;
 use crate::error::{Error, Result};
 use crate::hinf::eigen::{self, EigenError};
 
+/// A crossing window located too coarsely by its eigenvalue leaves the level undecided
+/// only when σ_max in it comes within this relative band of the level (module docs).
+const UNDECIDED_BAND: f64 = 1e-4;
+
 /// Most Hamiltonian eigenvalue problems one norm computation may solve.
 const MAX_NORM_ITERATIONS: usize = 200;
 
@@ -415,7 +419,7 @@ impl StateSpace {
             } else if probe.unresolved {
                 // Eigenvalues too ill-conditioned to place the crossings: γ is not proved;
                 // try a higher level, where they separate from the axis (module docs).
-                step *= 16.0;
+                step *= 4.0;
                 gamma = lower * (1.0 + step);
             } else {
                 break gamma;
@@ -560,16 +564,19 @@ impl StateSpace {
                 }
             }
         }
+        // A wide window leaves γ undecided only where σ_max comes close to γ in it: a
+        // crossing there would need a spike between the samples, and spikes sit at
+        // near-axis eigenvalues, which are tested points themselves.
         let mut unresolved = false;
         for c in candidates.iter().filter(|c| c.radius > 1e-9 * c.omega) {
             let (lo, hi) = ((c.omega - c.radius).max(0.0), c.omega + c.radius);
             let wide = c.radius > 1e-3 * hi;
-            unresolved |= wide;
             let (w, g) = if wide {
                 self.sampled_peak(lo, hi)?
             } else {
                 self.golden_peak(lo, hi)?
             };
+            unresolved |= wide && g * (1.0 + UNDECIDED_BAND) > gamma;
             if g > best.1 {
                 best = (w, g);
             }
