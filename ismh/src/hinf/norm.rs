@@ -77,7 +77,7 @@ use crate::hinf::eigen::{self, EigenError};
 
 /// A crossing window located too coarsely by its eigenvalue leaves the level undecided
 /// only when σ_max in it comes within this relative band of the level (module docs).
-const UNDECIDED_BAND: f64 = 1e-4;
+const UNDECIDED_BAND: f64 = 1e-8;
 
 /// Most Hamiltonian eigenvalue problems one norm computation may solve.
 const MAX_NORM_ITERATIONS: usize = 200;
@@ -686,13 +686,29 @@ impl StateSpace {
     }
 
     /// The largest σ_max(G(jω)) on \[lo, hi\] over 64 logarithmically spaced samples
-    /// (from hi·10⁻⁶ when lo is smaller), refined by golden section between the best
-    /// sample's neighbours: for windows too wide for σ_max to be unimodal in them.
+    /// (from hi·10⁻⁶ when lo is smaller) and, for every pole p of A with Im p in the
+    /// window, 33 samples across Im p ± 8|Re p| (where a lightly damped pole puts a
+    /// peak narrower than the logarithmic spacing); the best sample refined by golden
+    /// section between its neighbours: for windows too wide for σ_max to be unimodal in
+    /// them.
     fn sampled_peak(&self, lo: f64, hi: f64) -> Result<(f64, f64)> {
         let start = lo.max(hi * 1e-6);
         let ratio = (hi / start).powf(1.0 / 63.0);
-        let grid: Vec<f64> = (0..64).map(|k| start * ratio.powi(k)).collect();
-        let mut best = (lo, self.gain_at(lo)?);
+        let mut grid: Vec<f64> = (0..64).map(|k| start * ratio.powi(k)).collect();
+        grid.push(lo);
+        for p in self.poles()? {
+            if p.im > 0.0 && p.im >= lo && p.im <= hi {
+                let width = 8.0 * p.re.abs();
+                grid.extend(
+                    (-16..=16)
+                        .map(|k| p.im + width * k as f64 / 16.0)
+                        .filter(|w| (lo..=hi).contains(w)),
+                );
+            }
+        }
+        grid.sort_by(f64::total_cmp);
+        grid.dedup();
+        let mut best = (lo, f64::NEG_INFINITY);
         let mut at = 0;
         for (k, &w) in grid.iter().enumerate() {
             let g = self.gain_at(w)?;
@@ -700,7 +716,7 @@ impl StateSpace {
                 (best, at) = ((w, g), k);
             }
         }
-        let left = if at == 0 { lo } else { grid[at - 1] };
+        let left = grid[at.saturating_sub(1)];
         let right = grid[(at + 1).min(grid.len() - 1)];
         let refined = self.golden_peak(left, right)?;
         Ok(if refined.1 > best.1 { refined } else { best })

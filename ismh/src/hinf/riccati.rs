@@ -948,7 +948,7 @@ impl HinfRiccatiProblem {
             .map(|p| p.re)
             .fold(f64::NEG_INFINITY, f64::max);
         let achieved = sys.hinf_norm(CERTIFICATE_NORM_TOL).map_err(numerical)?;
-        if gamma.is_finite() && achieved.value > gamma * (1.0 + achieved.evaluation_error) {
+        if gamma.is_finite() && achieved.value > gamma {
             return Err(RiccatiFailure::NotAchieved {
                 gamma,
                 achieved: achieved.value,
