@@ -472,6 +472,9 @@ fn print_conditions(loaded: &LoadedScenario) {
     for c in &r.conditions {
         say!("  {c}");
     }
+    for n in &r.numerics {
+        say!("  numerics {n}");
+    }
 }
 
 fn run_command(

@@ -56,8 +56,8 @@
 use core::fmt;
 
 use ismh::hinf::norm::{HinfNorm, StateSpace};
-use ismh::hinf::verify::{quadratic_hji_matrix, symmetric_eigenvalues};
-use ismh::{AffineSystem, Error, Result, Validate};
+use ismh::hinf::verify::{quadratic_hji_matrix, quadratic_hji_rounding, symmetric_eigenvalues};
+use ismh::{AffineSystem, Error, NumericalCheck, Result, Validate};
 use nalgebra::{DMatrix, Matrix4, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -426,6 +426,43 @@ pub fn hji_matrix(params: &IsmhFjrParams<f64>, rho: f64, epsilon: f64) -> Result
         &(Matrix4::identity() * rho),
         &(Matrix4::identity() * epsilon),
     )
+}
+
+/// The margin of the exact HJI test at the point `params`, ρ and ε — −λ_max(M) of
+/// [`hji_matrix`] — next to the rounding of M and of its eigenvalues
+/// ([`quadratic_hji_rounding`], docs/method.md §11): a margin at or below it is a
+/// certificate the numerics cannot tell from its failure. M comes from closed-form
+/// matrices, so there is no equation residual or condition estimate (NaN).
+///
+/// # Errors
+/// γ not finite and > 0.
+pub fn hji_numerics(params: &IsmhFjrParams<f64>, rho: f64, epsilon: f64) -> Result<NumericalCheck> {
+    let sys = params.error_system();
+    let x0 = SVector::<f64, 4>::zeros();
+    let (a, b, g1) = (
+        sys.system_matrix(),
+        sys.input_matrix(&x0, 0.0),
+        sys.unmatched_matrix(&x0, 0.0),
+    );
+    let (c, f) = (Matrix4::identity() * rho, Matrix4::identity() * epsilon);
+    let p = params.storage_matrix();
+    let m = hji_matrix(params, rho, epsilon)?;
+    let top = symmetric_eigenvalues(&m)?
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    Ok(NumericalCheck {
+        id: "hji_exact".into(),
+        statement: format!(
+            "the exact HJI test holds by more than its rounding (−λ_max(M) with H = xᵀMx) \
+             at γ = {} (docs/method.md §6, §11)",
+            ismh::error::significant(params.gamma)
+        ),
+        margin: -top,
+        resolution: quadratic_hji_rounding(&a, &b, &g1, &p, params.gamma, &c, &f)?,
+        residual: f64::NAN,
+        condition: f64::NAN,
+    })
 }
 
 /// The result of [`smallest_gamma`].

@@ -69,7 +69,7 @@ pub struct NumericalCheck {
     pub margin: f64,
     /// What the numerics resolve of that margin (an error estimate in the same units).
     pub resolution: f64,
-    /// The relative residual of the equation behind it.
+    /// The relative residual of the equation behind it (NaN when there is none).
     pub residual: f64,
     /// The condition estimate of that equation (NaN when not estimated).
     pub condition: f64,
@@ -84,10 +84,17 @@ impl NumericalCheck {
 
 impl fmt::Display for NumericalCheck {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let detail = format!(
-            "margin {:.3e}, resolution {:.3e}; residual {:.1e}, condition {:.1e}",
-            self.margin, self.resolution, self.residual, self.condition
+        let mut detail = format!(
+            "margin {:.3e}, resolution {:.3e}",
+            self.margin, self.resolution
         );
+        // An equation's residual and condition, where there is an equation behind it.
+        if self.residual.is_finite() {
+            detail += &format!("; residual {:.1e}", self.residual);
+        }
+        if self.condition.is_finite() {
+            detail += &format!(", condition {:.1e}", self.condition);
+        }
         if self.resolved() {
             write!(f, "resolved: {} ({detail})", self.statement)
         } else {
@@ -120,5 +127,25 @@ mod tests {
             text.starts_with("VIOLATED") && text.contains("0.9500"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn a_margin_below_the_resolution_is_a_warning() {
+        let mut c = NumericalCheck {
+            id: "hinf_level".into(),
+            statement: "γ − ‖T‖∞ > 0".into(),
+            margin: 1e-12,
+            resolution: 1e-10,
+            residual: 3e-15,
+            condition: f64::NAN,
+        };
+        let text = c.to_string();
+        assert!(
+            text.starts_with("WARNING") && text.contains("residual 3.0e-15"),
+            "{text}"
+        );
+        assert!(!text.contains("condition"), "{text}");
+        c.margin = 1e-3;
+        assert!(c.to_string().starts_with("resolved"));
     }
 }

@@ -14,6 +14,28 @@ pub fn readable(v: f64) -> String {
     }
 }
 
+/// A number with 7 significant digits (trailing zeros dropped), in exponent form when
+/// very small or very large: for reports, where [`readable`]'s full precision is noise.
+pub fn significant(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let magnitude = v.abs().log10().floor();
+    if !(-3.0..6.0).contains(&magnitude) {
+        return format!("{v:.6e}");
+    }
+    let decimals = (6.0 - magnitude).max(0.0) as usize;
+    let text = format!("{v:.decimals$}");
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text
+    }
+}
+
 /// Result alias of the core crate.
 pub type Result<T, E = Error> = core::result::Result<T, E>;
 

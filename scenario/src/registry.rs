@@ -24,7 +24,9 @@
 use std::any::Any;
 use std::fmt::Debug;
 
-use ismh::{AffineSystem, BoxedSignal, Condition, Observer, Reference, Result, SampleRow};
+use ismh::{
+    AffineSystem, BoxedSignal, Condition, NumericalCheck, Observer, Reference, Result, SampleRow,
+};
 use serde::Serialize;
 
 pub use inventory;
@@ -197,6 +199,16 @@ pub trait ControllerPlugin: AsAny + Debug + Send + Sync {
     /// # Errors
     /// Parameters for which the conditions cannot be evaluated.
     fn conditions(&self, _bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
+        Ok(Vec::new())
+    }
+    /// The margins of its design's certificates next to what the numerics behind them
+    /// resolve (docs/method.md §10, §11): for a Riccati design, the level γ against the
+    /// certified ‖T_zw‖∞ and the HJI margin δ, with the equation's residual and
+    /// condition estimate. Default: none (no design equation).
+    ///
+    /// # Errors
+    /// Parameters for which the design fails.
+    fn numerics(&self) -> Result<Vec<NumericalCheck>> {
         Ok(Vec::new())
     }
     /// Builds itself and simulates the plant (from [`PlantPlugin::build`]); most

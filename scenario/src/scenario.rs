@@ -47,7 +47,9 @@
 
 use std::path::{Path, PathBuf};
 
-use ismh::{Actuator, Condition, ControllerMode, Discontinuities, Error, SimulationOptions};
+use ismh::{
+    Actuator, Condition, ControllerMode, Discontinuities, Error, NumericalCheck, SimulationOptions,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::dynrun::{DynRun, MetricNaming};
@@ -263,6 +265,10 @@ pub struct CheckReport {
     pub bounds: DisturbanceBounds,
     /// The controller's gain conditions (reported, not enforced).
     pub conditions: Vec<Condition>,
+    /// The margins of the controller's design certificates next to what the numerics
+    /// resolve, with the Riccati residual and condition estimate (docs/method.md §11;
+    /// empty for controllers without a design equation).
+    pub numerics: Vec<NumericalCheck>,
 }
 
 /// File formats for scenarios.
@@ -641,6 +647,10 @@ impl Scenario {
         }
         let bounds = self.bounds()?;
         let conditions = self.controller.conditions(bounds)?;
+        let numerics = self
+            .controller
+            .numerics()
+            .map_err(|e| self.in_file_terms(e))?;
         self.controller
             .simulate(self.plant.build()?, self.setup(None, true)?)
             .map_err(|e| self.in_file_terms(e))?;
@@ -648,6 +658,7 @@ impl Scenario {
             dims,
             bounds,
             conditions,
+            numerics,
         })
     }
 

@@ -200,10 +200,14 @@ pub struct HinfRiccatiSolution {
     /// η ≥ 0: the extra output penalty of the loop's Riccati equation that makes (11.12)
     /// strict (0 for the norm route).
     pub certificate_penalty: f64,
-    /// The proved stability margin: every pole of A + BK has Re λ ≤ −stability_margin
-    /// (bounded real: (margin − tolerance)/(2 λ_max(Y)); norm: the largest Re λ + its
-    /// error bound).
+    /// The proved stability margin: every pole of A + BK has Re λ ≤ −stability_margin,
+    /// the larger of the certificate's decay rate (bounded real: (margin −
+    /// tolerance)/(2 λ_max(Y))) and −max(Re λ + its error bound) over the poles.
     pub stability_margin: f64,
+    /// The error bound of the rightmost computed pole of A + BK
+    /// ([`StateSpace::poles_with_error_bounds`]): what the eigenvalues resolve of the
+    /// stability margin.
+    pub pole_error: f64,
     /// λ_min(X) (> 0).
     pub min_eigenvalue: f64,
     /// ‖T_zw‖∞ of the loop A + BK, z = (Q^½x, Kx), computed a posteriori (§10): its
@@ -261,44 +265,61 @@ impl HinfRiccatiSolution {
         care::relative_error(self.condition, self.residual)
     }
 
-    /// The certificate's margins next to what the numerics resolve (docs/method.md §11):
-    /// `hinf_level`, (γ − ‖T_zw‖∞)/γ against the relative accuracy of X and of the norm;
-    /// with `hji_margin` = δ (a design with penalty F + δI), `hji_margin`, δ against the
-    /// absolute accuracy 10·max(residual, ε)·residual_scale of the HJI matrix −δI.
+    /// The certificate's margins next to what the numerics resolve (docs/method.md §11),
+    /// each with the Riccati residual and condition estimate of X:
+    ///
+    /// * `hinf_level` (finite γ): the relative margin (γ − ‖T_zw‖∞)/γ of the loop the
+    ///   design closes, against the relative accuracy of the norm — its gap
+    ///   (upper_bound − value)/value plus its evaluation error (§10);
+    /// * `stability`: the proved stability margin against the largest pole's error
+    ///   bound, both relative to the largest pole;
+    /// * with `hji_margin` = δ (a design with penalty F + δI), `hji_margin`: δ against
+    ///   the absolute accuracy 10·max(residual, ε)·residual_scale of the HJI matrix −δI.
     pub fn numerics(&self, hji_margin: Option<f64>) -> Vec<NumericalCheck> {
-        let (statement, margin, resolution) = match self.certified_by {
-            Certification::BoundedReal => (
-                "the bounded-real certificate (11.12) of ‖T_zw‖∞ < γ holds by more than its \
-                 rounding",
-                self.certificate_margin,
-                self.certificate_tolerance,
-            ),
-            Certification::Norm => (
-                "(γ − ‖T_zw‖∞)/γ exceeds the accuracy of the norm",
-                self.certificate_margin,
-                self.certificate_tolerance,
-            ),
-        };
-        let mut out = vec![NumericalCheck {
-            id: "hinf_level".into(),
-            statement: format!("{statement} at γ = {} (docs/method.md §11)", self.gamma),
+        let mut out = Vec::new();
+        let equation = |id: &str, statement: String, margin: f64, resolution: f64| NumericalCheck {
+            id: id.into(),
+            statement,
             margin,
             resolution,
             residual: self.residual,
             condition: self.condition,
-        }];
+        };
+        if self.gamma.is_finite() {
+            let norm = &self.achieved;
+            out.push(equation(
+                "hinf_level",
+                format!(
+                    "γ = {} exceeds the design's ‖T_zw‖∞ = {} by more than the norm resolves \
+                     (relative; certified by {}; docs/method.md §10, §11)",
+                    crate::error::significant(self.gamma),
+                    crate::error::significant(norm.value),
+                    self.certified_by.name()
+                ),
+                (self.gamma - norm.value) / self.gamma,
+                norm.relative_gap() + norm.evaluation_error,
+            ));
+        }
+        out.push(equation(
+            "stability",
+            format!(
+                "the rightmost pole of A + BK (Re λ = {}) is farther from the axis than its \
+                 error bound: every pole has Re λ ≤ −{} (docs/method.md §11)",
+                crate::error::significant(self.abscissa),
+                crate::error::significant(self.stability_margin)
+            ),
+            -self.abscissa,
+            self.pole_error,
+        ));
         if let Some(delta) = hji_margin {
-            out.push(NumericalCheck {
-                id: "hji_margin".into(),
-                statement: "the designed HJI margin δ (H = −δ‖x‖² on the linearisation) \
-                            exceeds the absolute accuracy of the Riccati residual \
-                            (docs/method.md §11)"
+            out.push(equation(
+                "hji_margin",
+                "the designed HJI margin δ (H = −δ‖x‖² on the linearisation) exceeds the \
+                 absolute accuracy of the Riccati residual (docs/method.md §11)"
                     .into(),
-                margin: delta,
-                resolution: 10.0 * self.residual.max(f64::EPSILON) * self.residual_scale,
-                residual: self.residual,
-                condition: self.condition,
-            });
+                delta,
+                10.0 * self.residual.max(f64::EPSILON) * self.residual_scale,
+            ));
         }
         out
     }
@@ -313,6 +334,16 @@ pub enum Certification {
     /// The norm (§10): every pole farther left than its error bound, and
     /// upper_bound·(1 + evaluation_error) ≤ γ.
     Norm,
+}
+
+impl Certification {
+    /// The test's name in reports: `bounded-real lemma (11.12)` or `the norm (§10)`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Certification::BoundedReal => "the bounded-real lemma (11.12)",
+            Certification::Norm => "the norm test (§10)",
+        }
+    }
 }
 
 /// Why a level γ is not (certifiably) feasible (module docs), as data.
@@ -941,12 +972,12 @@ impl HinfRiccatiProblem {
             what: e.to_string(),
         };
         let sys = self.closed_loop(&d.feedback_gain).map_err(numerical)?;
-        let abscissa = sys
-            .poles()
-            .map_err(numerical)?
+        let poles = sys.poles_with_error_bounds().map_err(numerical)?;
+        let abscissa = poles
             .iter()
-            .map(|p| p.re)
+            .map(|(p, _)| p.re)
             .fold(f64::NEG_INFINITY, f64::max);
+        let (certified, (_, pole_error)) = certified_abscissa(&sys).map_err(numerical)?;
         let achieved = sys.hinf_norm(CERTIFICATE_NORM_TOL).map_err(numerical)?;
         if gamma.is_finite() && achieved.value > gamma {
             return Err(RiccatiFailure::NotAchieved {
@@ -974,7 +1005,10 @@ impl HinfRiccatiProblem {
             certificate_margin: cert.margin,
             certificate_tolerance: cert.tolerance,
             certificate_penalty: cert.penalty,
-            stability_margin: cert.stability_margin,
+            // The better of the two proofs: the certificate's decay rate, and the poles
+            // left of the axis by more than their error bounds.
+            stability_margin: cert.stability_margin.max(-certified),
+            pole_error,
             min_eigenvalue: d.min_eigenvalue,
             achieved,
             sign_iterations: d.std.sign_iterations,

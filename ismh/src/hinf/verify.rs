@@ -424,6 +424,36 @@ where
     Ok(m)
 }
 
+/// A bound on the rounding of [`quadratic_hji_matrix`] and of its largest eigenvalue,
+/// in the units of M (docs/method.md §11): 2(n + m + 4)ε‖T‖_F + 2nε‖M‖_F with the
+/// entrywise magnitudes T = ½(|P||A| + |A|ᵀ|P|) + |Pg1||Pg1|ᵀ/(4γ²) + |PB||PB|ᵀ/4 +
+/// |C|ᵀ|C| + |F| of the terms M is summed from. A margin −λ_max(M) at or below it is
+/// not resolved: H ≤ 0 cannot be told from its failure in floating point.
+///
+/// # Errors
+/// As [`quadratic_hji_matrix`].
+#[allow(clippy::too_many_arguments)]
+pub fn quadratic_hji_rounding<const N: usize, const M: usize, const P: usize, const R: usize>(
+    a: &SMatrix<f64, N, N>,
+    b: &SMatrix<f64, N, M>,
+    g1: &SMatrix<f64, N, P>,
+    p: &SMatrix<f64, N, N>,
+    gamma: f64,
+    c: &SMatrix<f64, R, N>,
+    f: &SMatrix<f64, N, N>,
+) -> Result<f64> {
+    let m = quadratic_hji_matrix(a, b, g1, p, gamma, c, f)?;
+    let ap = p.abs();
+    let (pg, pb) = ((p * g1).abs(), (p * b).abs());
+    let terms = (ap * a.abs() + a.abs().transpose() * ap) * 0.5
+        + pg * pg.transpose() * (0.25 / (gamma * gamma))
+        + pb * pb.transpose() * 0.25
+        + c.abs().transpose() * c.abs()
+        + f.abs();
+    let eps = f64::EPSILON;
+    Ok(2.0 * (N + M + 4) as f64 * eps * terms.norm() + 2.0 * N as f64 * eps * m.norm())
+}
+
 /// The eigenvalues of a symmetric matrix (only the lower triangle is read), ascending.
 ///
 /// # Errors

@@ -3,7 +3,10 @@
 
 use std::fmt::Write as _;
 
-use ismh_controllers::certificate::{closed_form_gain, CertificateTest, FjrCertificate};
+use ismh::NumericalCheck;
+use ismh_controllers::certificate::{
+    closed_form_gain, hji_numerics, CertificateTest, FjrCertificate,
+};
 use ismh_controllers::{DerivativeModel, IsmhFjrParams};
 use ismh_plants::FlexibleJointRobot;
 
@@ -43,6 +46,7 @@ pub fn certify(loaded: &LoadedScenario, options: &CertifyOptions) -> Result<Scen
     let mut findings: Vec<String> = conditions_finding(&conditions, report.bounds)
         .into_iter()
         .collect();
+    let mut numerics = report.numerics.clone();
     let hinf = match ismh_params(scenario) {
         None => {
             findings.push(format!(
@@ -53,9 +57,12 @@ pub fn certify(loaded: &LoadedScenario, options: &CertifyOptions) -> Result<Scen
         }
         Some(params) => {
             let rho = output_weight(loaded, options)?;
-            Some(hinf_report(loaded, params, rho, options, &mut findings)?)
+            let h = hinf_report(loaded, params, rho, options, &mut findings)?;
+            numerics.extend(fjr_numerics(params, &h)?);
+            Some(h)
         }
     };
+    findings.extend(numerics.iter().filter_map(unresolved_finding));
     Ok(ScenarioCertificate {
         scenario: loaded.path.clone(),
         name: scenario.metadata.name.clone(),
@@ -63,7 +70,48 @@ pub fn certify(loaded: &LoadedScenario, options: &CertifyOptions) -> Result<Scen
         bounds: report.bounds,
         conditions,
         hinf,
+        numerics,
         findings,
+    })
+}
+
+/// The FJR certificate's margins next to their resolution (docs/method.md §6, §10,
+/// §11): the exact HJI test at the scenario's point (when it holds) against the
+/// rounding of M, and the certified γ (when the point is certified) against the
+/// accuracy of the true gain of the exact loop with u0 on.
+fn fjr_numerics(params: &IsmhFjrParams<f64>, h: &HinfReport) -> Result<Vec<NumericalCheck>> {
+    let mut out = Vec::new();
+    if h.point.exact_holds {
+        out.push(hji_numerics(params, h.rho, h.epsilon)?);
+    }
+    if let (true, Some(g)) = (h.point.certified, h.true_gain(DerivativeModel::Exact, true)) {
+        let gamma = params.gamma;
+        out.push(NumericalCheck {
+            id: "certified_gamma".into(),
+            statement: format!(
+                "the certified γ = {} exceeds the true gain {} of the exact linear loop by \
+                 more than the norm resolves (relative; docs/method.md §6.7, §10)",
+                fmt_g(gamma),
+                fmt_g(g.value)
+            ),
+            margin: (gamma - g.value) / gamma,
+            resolution: (g.upper_bound - g.value) / g.value + g.evaluation_error,
+            residual: f64::NAN,
+            condition: f64::NAN,
+        });
+    }
+    Ok(out)
+}
+
+/// A certificate whose margin the numerics do not resolve (none when resolved).
+fn unresolved_finding(check: &NumericalCheck) -> Option<String> {
+    (!check.resolved()).then(|| {
+        format!(
+            "Numerics: {} is not resolved — margin {:.3e} against a resolution of {:.3e}; \
+             the certificate cannot be told from its failure in floating point (raise the \
+             margin or rescale the model).",
+            check.statement, check.margin, check.resolution
+        )
     })
 }
 
@@ -522,6 +570,7 @@ mod tests {
             value,
             peak_frequency: 7.0,
             upper_bound: value,
+            evaluation_error: 1e-15,
             sweep_value: value,
             sweep_peak_frequency: 7.0,
             slowest_decay: 2.5,

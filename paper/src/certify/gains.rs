@@ -64,6 +64,7 @@ pub fn true_gains(params: &IsmhFjrParams<f64>, rho: f64) -> Result<Vec<TrueGain>
                 value: norm.value,
                 peak_frequency: norm.peak_frequency,
                 upper_bound: norm.upper_bound,
+                evaluation_error: norm.evaluation_error,
                 sweep_value,
                 sweep_peak_frequency,
                 slowest_decay,

@@ -10,23 +10,7 @@ use super::{HinfReport, ScenarioCertificate};
 /// A number with 7 significant digits (trailing zeros dropped), in exponent form when
 /// very small or very large.
 pub(super) fn fmt_g(v: f64) -> String {
-    if !v.is_finite() {
-        return format!("{v}");
-    }
-    if v == 0.0 {
-        return "0".into();
-    }
-    let magnitude = v.abs().log10().floor();
-    if !(-3.0..6.0).contains(&magnitude) {
-        return format!("{v:.6e}");
-    }
-    let decimals = (6.0 - magnitude).max(0.0) as usize;
-    let text = format!("{v:.decimals$}");
-    if text.contains('.') {
-        text.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        text
-    }
+    ismh::error::significant(v)
 }
 
 /// The name of a derivative model in the text (`exact`, `nominal`).
@@ -134,6 +118,15 @@ pub fn render_text(cert: &ScenarioCertificate) -> String {
         render_true_gains(&mut out, h);
         render_empirical(&mut out, h);
         let _ = writeln!(out, "\nErratum E8: {}", h.e8.statement);
+    }
+    if !cert.numerics.is_empty() {
+        let _ = writeln!(
+            out,
+            "\nNumerics (margins against what the computation resolves):"
+        );
+        for n in &cert.numerics {
+            let _ = writeln!(out, "  {n}");
+        }
     }
     let _ = writeln!(out, "\nFindings:");
     for f in &cert.findings {

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use ismh::Condition;
+use ismh::{Condition, NumericalCheck};
 use ismh_controllers::certificate::{
     feasible_rho_limit, infimum_gamma_over_rho, smallest_gamma, CertificateTest, FjrCertificate,
     GammaSearch,
@@ -116,6 +116,9 @@ pub struct TrueGain {
     pub peak_frequency: f64,
     /// The proved upper bound of the iteration.
     pub upper_bound: f64,
+    /// The relative accuracy of σ_max at the peak under the rounding of the data and of
+    /// its evaluation ([`ismh::hinf::norm::HinfNorm::evaluation_error`]).
+    pub evaluation_error: f64,
     /// The largest σ_max(G(jω)) of the frequency sweep (1e-3 rad/s grid within 1 rad/s
     /// of the peak, plus 400 log-spaced points from 10⁻³ to 10⁴ rad/s).
     pub sweep_value: f64,
@@ -271,6 +274,11 @@ pub struct ScenarioCertificate {
     pub conditions: Vec<GainCondition>,
     /// The H∞ certificate and gains (ismh_fjr only).
     pub hinf: Option<HinfReport>,
+    /// The certificates' margins next to what the numerics resolve (docs/method.md §10,
+    /// §11): the controller's design equations (Riccati residual and condition
+    /// estimate) and, for ismh_fjr, the exact HJI test and the certified γ against the
+    /// true gain.
+    pub numerics: Vec<NumericalCheck>,
     /// Findings in words: what holds, what fails and by how much, what is empty.
     pub findings: Vec<String>,
 }

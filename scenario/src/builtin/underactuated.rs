@@ -15,7 +15,7 @@
 
 use std::any::Any;
 
-use ismh::{Condition, Result};
+use ismh::{Condition, NumericalCheck, Result};
 use ismh_controllers::{IsmhArmParams, IsmhCartPoleParams, IsmhFjrVaryingParams};
 use ismh_plants::{CartPole, FlexibleArm2, FlexibleJointVaryingStiffness};
 
@@ -131,6 +131,9 @@ plugin! {
         fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
             IsmhCartPoleParams::conditions(self, bounds.matched, bounds.unmatched)
         }
+        fn numerics(&self) -> Result<Vec<NumericalCheck>> {
+            Ok(self.design()?.design.numerics())
+        }
         fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
             simulate_static(plant, self.build()?, setup)
         }
@@ -162,6 +165,9 @@ plugin! {
         }
         fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
             IsmhArmParams::conditions(self, bounds.matched, bounds.unmatched)
+        }
+        fn numerics(&self) -> Result<Vec<NumericalCheck>> {
+            Ok(self.design()?.design.numerics())
         }
         fn simulate(&self, plant: Box<dyn Any + Send>, setup: RunSetup<'_>) -> Result<DynRun> {
             simulate_static(plant, self.build()?, setup)
