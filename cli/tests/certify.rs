@@ -444,3 +444,50 @@ unmatched = [{ type = "band_limited_noise", amplitude = 2.0, cutoff = 20.0, seed
     // ismh_params sees no iSMH controller here.
     assert!(ismh_params(&scenario).is_none());
 }
+
+/// `check` and `certify` set each certificate's margin next to what the numerics
+/// resolve (docs/method.md §11): the cart–pole's Riccati design with its residual and
+/// condition estimate, the FJR's exact HJI test and certified γ; the numbers shown agree
+/// with an independent computation of the same margin (γ against the norm of the loop).
+#[test]
+fn check_and_certify_report_the_numerics_of_their_certificates() {
+    let out = ismh_bin(&["check", "scenarios/cart_pole_ismh.toml"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    let lines: Vec<&str> = text.lines().filter(|l| l.contains("numerics")).collect();
+    assert_eq!(lines.len(), 3, "{text}");
+    for l in &lines {
+        assert!(l.contains("numerics resolved:"), "{l}");
+        assert!(l.contains("residual") && l.contains("condition"), "{l}");
+    }
+    // The level's margin (γ − ‖T_zw‖∞)/γ, with γ and the norm from the same line.
+    let level = lines.iter().find(|l| l.contains("‖T_zw‖∞ =")).unwrap();
+    let v = numbers(level);
+    let (gamma, norm) = (v[0], v[1]);
+    let margin = numbers(level.split("(margin").nth(1).unwrap())[0];
+    assert!(rel(margin, (gamma - norm) / gamma) < 1e-3, "{level}");
+
+    let out = ismh_bin(&[
+        "certify",
+        "scenarios/paper_sim1_ismh.toml",
+        "--json",
+        "--no-simulation",
+    ]);
+    assert!(out.status.success());
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let numerics = doc["certificates"][0]["numerics"].as_array().unwrap();
+    let ids: Vec<&str> = numerics.iter().map(|n| n["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["hji_exact", "certified_gamma"]);
+    // The certified γ = 0.25 against the published true gain 0.2019952 (E8).
+    let gamma = &numerics[1];
+    let margin = gamma["margin"].as_f64().unwrap();
+    assert!(rel(margin, (0.25 - 0.2019952) / 0.25) < 1e-6, "{gamma}");
+    assert!(gamma["resolution"].as_f64().unwrap() < 1e-8);
+    let out = ismh_bin(&[
+        "certify",
+        "scenarios/paper_sim1_ismh.toml",
+        "--no-simulation",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("\nNumerics (margins against what the computation resolves):\n"));
+}

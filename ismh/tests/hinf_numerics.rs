@@ -6,7 +6,7 @@
 mod common;
 
 use common::{swept_norm, Rng};
-use ismh::hinf::norm::StateSpace;
+use ismh::hinf::norm::{NormTest, StateSpace};
 use ismh::hinf::riccati::{HinfRiccatiProblem, RiccatiFailure};
 use nalgebra::DMatrix;
 
@@ -273,6 +273,21 @@ fn random_mimo_systems_have_a_norm_with_a_sound_upper_bound() {
         };
         let sys = StateSpace::new(a, b, c, d).unwrap();
         check_norm(&sys, &format!("random case {case}"));
+        if case % 3 == 0 {
+            // Single levels within ±1 % of the norm (where the balanced Hamiltonian's
+            // Schur form used to fail): each is decided, and never the wrong way.
+            let swept = swept_norm(&sys.a, &sys.b, &sys.c, &sys.d);
+            for f in [0.99, 0.999999, 1.000001, 1.01] {
+                let verdict = sys.norm_test(f * swept).unwrap();
+                match verdict {
+                    NormTest::Proved { .. } => assert!(f > 1.0, "case {case}: {f}"),
+                    NormTest::Refuted { gain, .. } => {
+                        assert!(f < 1.0 && gain > f * swept, "case {case}: {f}")
+                    }
+                    NormTest::Undecided => {}
+                }
+            }
+        }
     }
 }
 

@@ -29,18 +29,24 @@
 //! σ_max above γ. A computed eigenvalue counts as a candidate when its distance from the
 //! imaginary axis is within its own error bound
 //! ([`eigen::eigenvalue_error_bound`]: 2·10·2n·ε·‖H‖·κ(λ), κ(λ) its condition number,
-//! capped by the √-sized move of a nearly double eigenvalue — two crossings about to
-//! merge at the peak), and it is then located only to within that bound: a candidate
+//! docs/method.md (10.4)), and it is then located only to within that bound: a candidate
 //! whose window is wider than a rounding error is searched over the window (golden
-//! section). Extra candidates only cost evaluations: the candidates split the frequency
-//! axis into intervals on each of which σ_max − γ keeps its sign, and each interval is
-//! tested at its midpoint and its ends. Hence, for the data as given,
+//! section; a window wider than 10⁻³ of its frequency is sampled, at the lightly damped
+//! pole frequencies inside it too, then refined). Extra candidates only cost
+//! evaluations: the candidates split the frequency axis into intervals on each of which
+//! σ_max − γ keeps its sign, and each interval is tested at its midpoint and its ends. A
+//! wide window in which σ_max comes within 10⁻⁸ of γ leaves γ undecided, and γ is raised
+//! (×4 in its excess) until the crossings separate from the axis. Hence, for the data as
+//! given,
 //!
 //! ```text
-//! value ≤ ‖G‖∞ ≤ upper_bound ≤ value · (1 + 2 rel_tol)        (relative accuracy 2 rel_tol)
+//! value ≤ ‖G‖∞ ≤ upper_bound,   upper_bound ≤ value · (1 + 2 rel_tol) for well-conditioned crossings
 //! ```
 //!
-//! with rel_tol ≥ 10⁻¹⁴, up to the first-order validity of the eigenvalue error bounds.
+//! and [`HinfNorm::relative_gap`] reports the accuracy reached otherwise (≤ 1.3·10⁻⁸ for
+//! rel_tol = 10⁻¹⁰ on stiff systems with ζ = 10⁻³…10⁻⁵ slow modes, docs/method.md §10);
+//! rel_tol ≥ 10⁻¹⁴, and all of it up to the first-order validity of the eigenvalue
+//! error bounds.
 //! Evaluating σ_max(G(jω)) is itself subject to rounding, bounded (pessimistically) by
 //! [`HinfNorm::evaluation_error`]: at lightly damped or nearly uncontrollable peaks
 //! (ζ = 10⁻⁵, a 10⁻⁶-controllable mode) a frequency sweep — of this or another code —
@@ -132,7 +138,8 @@ pub struct HinfNorm {
     #[serde(with = "extended_float")]
     pub peak_frequency: f64,
     /// The upper bound proved by the last Hamiltonian test (module docs):
-    /// value ≤ ‖G‖∞ ≤ upper_bound ≤ value·(1 + 2 rel_tol).
+    /// value ≤ ‖G‖∞ ≤ upper_bound, ≤ value·(1 + 2 rel_tol) when the crossings are
+    /// well-conditioned ([`HinfNorm::relative_gap`] otherwise).
     pub upper_bound: f64,
     /// The relative accuracy of σ_max(G(jω)) at the peak under the rounding of the data
     /// and of its evaluation: the first-order change under componentwise relative

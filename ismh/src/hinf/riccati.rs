@@ -1325,6 +1325,33 @@ mod tests {
     }
 
     #[test]
+    fn numerics_set_the_margins_next_to_what_the_norm_resolves() {
+        // Scalar loop a + bk, k = −bX: T_zw = g·[√q; k]/(s − a − bk), whose norm
+        // g·√(q + k²)/|a + bk| is at ω = 0.
+        let (a, b, g, q) = (-1.0, 1.0, 2.0, 1.0);
+        let p = scalar(a, b, g, q, 0.0);
+        let s = p.solve(2.0).unwrap();
+        let k = s.feedback_gain[(0, 0)];
+        let norm = g * (q + k * k).sqrt() / (a + b * k).abs();
+        let checks = s.numerics(Some(0.5));
+        let ids: Vec<&str> = checks.iter().map(|c| c.id.as_str()).collect();
+        assert_eq!(ids, ["hinf_level", "stability", "hji_margin"]);
+        assert!(
+            (checks[0].margin - (2.0 - norm) / 2.0).abs() < 1e-12,
+            "{checks:?}"
+        );
+        assert!((checks[1].margin + a + b * k).abs() < 1e-12, "{checks:?}");
+        assert!(checks
+            .iter()
+            .all(|c| c.resolved() && c.residual == s.residual));
+        assert!(s.stability_margin > 0.0 && s.stability_margin <= -(a + b * k));
+        // LQR has no level to check.
+        let lqr = p.solve(f64::INFINITY).unwrap().numerics(None);
+        assert_eq!(lqr.len(), 1);
+        assert_eq!(lqr[0].id, "stability");
+    }
+
+    #[test]
     fn invalid_data_is_named() {
         let e = HinfRiccatiProblem::from_fixed(
             &Matrix1::new(1.0),
