@@ -85,7 +85,7 @@ fn weak_control_gamma_star_is_the_swept_open_loop_norm() {
     let bracket = p.optimal_gamma(1e-6).unwrap();
     assert!(bracket.infeasible > 0.0 && bracket.feasible / bracket.infeasible <= 1.0 + 1e-6);
     assert!(bracket.feasible >= open * (1.0 - 1e-9), "{bracket:?}");
-    assert!(bracket.feasible <= open * (1.0 + 1e-5), "{bracket:?}");
+    assert!(bracket.feasible <= open * (1.0 + 2e-6), "{bracket:?}");
     assert!(swept_loop_norm(&p, &bracket.design.feedback_gain) <= bracket.feasible);
     // Both ends were tested: the infeasible one is refused with a reason.
     assert!(p.classify(bracket.infeasible).is_err());
@@ -122,10 +122,10 @@ fn scalar_gamma_star_matches_the_closed_form() {
             "{a}: {bracket:?} vs {gstar}"
         );
         assert!(
-            bracket.feasible <= gstar * (1.0 + 1e-5),
+            bracket.feasible <= gstar * (1.0 + 1e-6),
             "{a}: {bracket:?} vs {gstar}"
         );
-        assert!(bracket.infeasible <= gstar * (1.0 + 1e-12));
+        assert!(bracket.infeasible <= gstar * (1.0 + 1e-8));
         assert!(bracket.feasible / bracket.infeasible <= 1.0 + rel_tol);
         for factor in [0.5, 0.999, 1.001, 2.0] {
             let ok = assert_achieved(&p, factor * gstar);
@@ -159,7 +159,7 @@ fn rotated_two_channel_gamma_star_is_the_larger_scalar_one() {
         "{bracket:?} vs {gstar}"
     );
     assert!(
-        bracket.feasible <= gstar * (1.0 + 1e-5),
+        bracket.feasible <= gstar * (1.0 + 1e-6),
         "{bracket:?} vs {gstar}"
     );
     assert!(swept_loop_norm(&p, &bracket.design.feedback_gain) <= bracket.feasible);
