@@ -67,7 +67,8 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
 
     /// Levels within 10⁻⁹ … 10⁻² of γ* on either side, where the equation is
-    /// ill-conditioned and the old verdicts went wrong.
+    /// ill-conditioned and the old verdicts went wrong; and above an accepted level,
+    /// every level is accepted.
     #[test]
     fn borderline_feasible_verdicts_are_achieved(
         (p, _) in problem(),
@@ -78,5 +79,18 @@ proptest! {
         let offset = 10f64.powf(log_offset);
         let gamma = bracket.feasible * if above { 1.0 + offset } else { 1.0 - offset };
         check_level(&p, gamma)?;
+        // Monotone: what is accepted stays accepted at higher levels.
+        if p.classify(gamma).is_ok() {
+            for factor in [1.0 + 1e-6, 1.001, 2.0] {
+                let refusal = p.classify(gamma * factor).err();
+                prop_assert!(
+                    refusal.is_none(),
+                    "{} accepted, {}× refused: {}",
+                    gamma,
+                    factor,
+                    refusal.map(|f| f.to_string()).unwrap_or_default()
+                );
+            }
+        }
     }
 }

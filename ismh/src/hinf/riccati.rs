@@ -44,7 +44,9 @@
 //!    and M = R(X) is zero up to rounding, so X is designed with Q + ηI, which makes
 //!    M = R(X) − ηI; η is raised above the residual and τ, up to
 //!    η ≤ [`MAX_CERTIFICATE_PENALTY`]·‖Q + KᵀK‖_F;
-//! 3. failing that (just above γ*, where X grows and with it τ), designs at lower levels
+//! 3. failing that, or when step 1 fails at γ itself (just above γ*, where X grows and
+//!    with it τ, and the equation at γ can be refused while a slightly lower level
+//!    solves), designs at lower levels
 //!    γ' = γ(1 − 10⁻ᵏ), k = 2…12, whose ‖T_zw‖∞ < γ' leaves a margin ≈ 10⁻ᵏ at γ, are
 //!    certified the same way with Y from the Riccati equation of their loop, or by the
 //!    norm itself: poles farther left than their error bounds
@@ -57,7 +59,9 @@
 //! borderline levels, within the numerics' resolution above γ*
 //! ([`RiccatiFailure::is_borderline`]). Since every accepted level is achieved by a
 //! design, and γ* = inf{γ : some stabilising K achieves ‖T_zw‖∞ < γ}, no level below γ*
-//! is accepted; acceptance is monotone in γ up to the width of the borderline band.
+//! is accepted; acceptance is monotone in γ up to the width of the borderline band (a
+//! property test finds no level refused 10⁻⁶ above an accepted one; at 10⁻⁹ the
+//! numerics can flip).
 //!
 //! ## γ*
 //!
@@ -67,11 +71,11 @@
 //! from just above that it doubles until a level is certified, halves until one is
 //! refused, and bisects geometrically. Every end it returns was tested; a refused point
 //! (borderline or not) is an infeasible end with its reason, never an abort. The result:
-//! feasible/infeasible ≤ 1 + rel_tol, γ* ≤ feasible, and feasible ≤ γ*(1 + rel_tol)
-//! unless the infeasible end is a borderline refusal — then feasible is the lowest level
-//! the numerics can certify, above γ* by the width of the borderline band: negligible
-//! for well-conditioned problems, 10⁻⁶…10⁻³ for lightly damped or unstable ones whose X
-//! grows large at γ* (measured in docs/method.md §11).
+//! feasible/infeasible ≤ 1 + rel_tol, γ* ≤ feasible, and feasible ≤ γ*(1 + rel_tol + a),
+//! a the resolution of the structural refusals (≈ 2·10⁻⁹ in the tests), unless the
+//! infeasible end is a borderline refusal — then feasible is the lowest level the
+//! numerics can certify, above γ* by the width of the borderline band, which grows with
+//! X at γ* (lightly damped or unstable problems; docs/method.md §11).
 //!
 //! For the scalar problem ẋ = a x + b u + g w, q = c² + f (11.9):
 //! X = (a + √(a² + (b² − g²/γ²) q))/(b² − g²/γ²); for a < 0, γ* = g/√(b² + a²/q) with
@@ -751,28 +755,34 @@ impl HinfRiccatiProblem {
         if gamma.is_nan() || gamma <= 0.0 {
             return Err(RiccatiFailure::InvalidLevel { gamma });
         }
-        let central = self.design(gamma, 0.0)?;
+        let central = self.design(gamma, 0.0);
         // The central design, made strict by a design penalty η (module docs).
-        let mut refusal = match self.penalised_design(gamma, central.clone()) {
-            Ok((design, cert)) => return self.finish(gamma, gamma, design, cert),
-            Err(f) => Some(f),
+        let mut refusal = match &central {
+            Ok(c) => match self
+                .penalised_design(gamma, c.clone())
+                .and_then(|(design, cert)| self.finish(gamma, gamma, design, cert))
+            {
+                Ok(solution) => return Ok(solution),
+                Err(f) => Some(f),
+            },
+            Err(f) => Some(f.clone()),
         };
         // The central design, then designs at γ' = γ(1 − 10⁻ᵏ): their ‖T_zw‖∞ < γ'
         // leaves a margin ≈ 10⁻ᵏ where the central design's (∝ (γ − γ*)²) is below the
-        // resolution (module docs).
+        // resolution (module docs). They are tried when the central design fails too:
+        // just above γ* the equation at γ itself can be refused by the numerics while a
+        // slightly lower level solves, and its design achieves γ.
         let ladder = (2..=12).map(|k| gamma * (1.0 - 10f64.powi(-k)));
-        let levels = core::iter::once(gamma).chain(ladder.filter(|_| gamma.is_finite()));
-        for (k, level) in levels.enumerate() {
-            let design = if k == 0 {
-                central.clone()
-            } else {
-                match self.design(level, 0.0) {
-                    Ok(d) => d,
-                    Err(_) => continue,
-                }
-            };
-            match self.certify_gain(gamma, &design.feedback_gain) {
-                Ok(cert) => return self.finish(gamma, level, design, cert),
+        let first = central.ok().map(|c| (gamma, c));
+        let lower = ladder
+            .filter(|_| gamma.is_finite())
+            .filter_map(|level| self.design(level, 0.0).ok().map(|d| (level, d)));
+        for (level, design) in first.into_iter().chain(lower) {
+            let attempt = self
+                .certify_gain(gamma, &design.feedback_gain)
+                .and_then(|cert| self.finish(gamma, level, design, cert));
+            match attempt {
+                Ok(solution) => return Ok(solution),
                 Err(f) => {
                     refusal.get_or_insert(f);
                 }
