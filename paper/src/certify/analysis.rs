@@ -654,6 +654,31 @@ mod tests {
     }
 
     #[test]
+    fn numerics_put_the_certified_margins_next_to_their_resolution() {
+        // The paper's set 1 at γ = 0.25: certified, true gain 0.2019952 (E8), so the
+        // relative margin of γ is (0.25 − 0.2019952)/0.25, far above the norm's accuracy.
+        let cert = certify(&loaded("paper_sim1_ismh.toml", &[]), &analysis()).unwrap();
+        let ids: Vec<&str> = cert.numerics.iter().map(|n| n.id.as_str()).collect();
+        assert_eq!(ids, ["hji_exact", "certified_gamma"]);
+        let gamma = &cert.numerics[1];
+        assert!(
+            (gamma.margin - (0.25 - 0.2019952) / 0.25).abs() < 1e-6,
+            "{gamma:?}"
+        );
+        assert!(cert.numerics.iter().all(|n| n.resolved()));
+        assert!(!cert.findings.iter().any(|f| f.starts_with("Numerics:")));
+        // A margin below its resolution is a finding that says by how much.
+        let mut weak = gamma.clone();
+        weak.margin = 1e-13;
+        let finding = unresolved_finding(&weak).unwrap();
+        assert!(
+            finding.contains("1.000e-13") && finding.contains("not resolved"),
+            "{finding}"
+        );
+        assert_eq!(unresolved_finding(gamma), None);
+    }
+
+    #[test]
     fn a_gamma_hat_above_the_norm_is_a_finding_with_its_reason() {
         let e = |gamma_hat, sliding_guaranteed| EmpiricalGain {
             signal: "noise".into(),
