@@ -81,7 +81,8 @@ pub enum Command {
         no_plots: bool,
     },
     /// Parse and validate scenario files without running them: dimensions, parameter
-    /// ranges and the controllers' gain conditions.
+    /// ranges, the controllers' gain conditions and their designs' numerics (margins
+    /// against what the computation resolves, Riccati residual and condition).
     Check {
         /// Scenario files (.toml or .json).
         #[arg(required = true)]
