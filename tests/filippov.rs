@@ -553,3 +553,33 @@ mod scenarios {
         }
     }
 }
+
+/// Jumps denser than the floating-point grid (a square wave of 10³⁰⁰ rad/s) cannot be
+/// stepped to one by one: the run ends with the Zeno error naming the time events, and
+/// nothing hangs.
+#[test]
+fn time_events_denser_than_the_time_grid_end_the_run() {
+    let law = SwitchingLaw::new(1.0, SwitchingFunction::Sign).unwrap();
+    let w = ismh::Square {
+        amplitude: 0.5,
+        frequency: 1e300,
+        phase: 0.0,
+    };
+    let mut sim = Simulator::new(
+        Relay {
+            b: SMatrix::<f64, 1, 1>::identity(),
+        },
+        SwitchOnState { law },
+        Dopri5::new(1e-6, 1e-9).unwrap(),
+        [w],
+        [Zero {}],
+    )
+    .initial_state(SVector::from([1.0]))
+    .horizon(0.0, 1.0);
+    sim.options.discontinuities = Discontinuities::Filippov;
+    let e = sim.run().unwrap_err();
+    let Error::Zeno { function, .. } = &e else {
+        panic!("{e}")
+    };
+    assert!(function.contains("time events"), "{e}");
+}

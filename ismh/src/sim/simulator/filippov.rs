@@ -613,9 +613,32 @@ impl<T: Scalar> ZenoWatch<T> {
         self.seen > ZENO_COUNT && t - oldest <= self.span
     }
 
-    /// Whether the run has had more than [`MAX_EVENTS`] events.
-    fn exhausted(&self) -> bool {
-        self.seen > MAX_EVENTS
+    /// Records an event at t and ends the run (docs/method.md (17.6)) when events
+    /// accumulate or the run has had more than [`MAX_EVENTS`]; `what` names the event
+    /// function.
+    fn check<const N: usize>(
+        &mut self,
+        t: T,
+        t0: T,
+        state: &SVector<T, N>,
+        what: impl FnOnce() -> String,
+    ) -> Result<()> {
+        let dense = self.accumulates(t);
+        if !dense && self.seen <= MAX_EVENTS {
+            return Ok(());
+        }
+        let (count, window) = if dense {
+            (ZENO_COUNT, self.span)
+        } else {
+            (self.seen, t - t0)
+        };
+        Err(Error::Zeno {
+            t: to_f64(t),
+            count,
+            span: to_f64(window),
+            function: what(),
+            state: state_text(state),
+        })
     }
 }
 
@@ -849,21 +872,9 @@ where
                         sw.modes.set(next);
                         mark_sliding(t, &next, &mut counts);
                         integrator.restart(&mut workspace);
-                        let dense_events = zeno.accumulates(t);
-                        if dense_events || zeno.exhausted() {
-                            let (count, window) = if dense_events {
-                                (ZENO_COUNT, zeno.span)
-                            } else {
-                                (zeno.seen, t - t0)
-                            };
-                            return Err(Error::Zeno {
-                                t: to_f64(t),
-                                count,
-                                span: to_f64(window),
-                                function: format!("switching function ψ_{}", i + 1),
-                                state: state_text(&y.plant),
-                            });
-                        }
+                        zeno.check(t, t0, &y.plant, || {
+                            format!("switching function ψ_{}", i + 1)
+                        })?;
                         let (e, now) = look(t, &y)?;
                         derivative = lp.derivative(t, &y, &e.exo, &e.out, e.rate);
                         rec.step(&now);
@@ -888,6 +899,9 @@ where
                 // Stand at the jump, on its right side, with a fresh first stage.
                 t = te;
                 counts.time_events += 1;
+                zeno.check(t, t0, &y.plant, || {
+                    "the jumps of the signals or the controller's schedule (time events)".into()
+                })?;
                 integrator.restart(&mut workspace);
                 next_jump = self.next_time_event(t);
                 // A jump of the field can end sliding on a channel.
