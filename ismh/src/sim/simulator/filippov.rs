@@ -173,6 +173,10 @@ impl<T: Scalar, S: OdeState<T>, const M: usize> Affine<T, S, M> {
     }
 }
 
+/// u1 under the modes, with the affine form it was solved on when some channel slides.
+type Input<T, S, const N: usize, const M: usize> =
+    (SVector<T, M>, Option<Affine<T, LoopState<T, S, N>, M>>);
+
 /// The switching of one run: the closed loop, the law and its discrete state, shared by
 /// the right-hand side and the event functions.
 struct Switching<'a, 'b, T, Pl, C, Wm, Wu, const N: usize, const M: usize, const P: usize>
@@ -209,21 +213,28 @@ where
     ) -> (Evaluation<T, C::State, N, M, P>, SVector<T, M>) {
         let lp = self.lp;
         let (exo, terms) = lp.at_time(t);
-        // `run_event_driven` checked that the controller implements `switched`.
-        let s = lp
+        // `run_event_driven` checked that the controller implements `switched`; one that
+        // stops doing so breaks its contract and gets its law's own u1.
+        match lp
             .controller
             .switched(lp.context, t, &terms, &y.plant, &y.controller, &exo, u1)
-            .expect("checked when the run started");
-        (
-            Evaluation {
-                t,
-                y: *y,
-                exo,
-                out: s.output,
-                rate: s.rate,
-            },
-            s.argument,
-        )
+        {
+            Some(s) => (
+                Evaluation {
+                    t,
+                    y: *y,
+                    exo,
+                    out: s.output,
+                    rate: s.rate,
+                },
+                s.argument,
+            ),
+            None => {
+                let e = lp.evaluate(t, y);
+                let psi = e.out.sliding;
+                (e, psi)
+            }
+        }
     }
 
     /// ẏ with u1 given.
@@ -295,10 +306,7 @@ where
         t: T,
         y: &LoopState<T, C::State, N>,
         modes: &Modes<T, M>,
-    ) -> (
-        SVector<T, M>,
-        Option<Affine<T, LoopState<T, C::State, N>, M>>,
-    ) {
+    ) -> Input<T, C::State, N, M> {
         match self.shape {
             Shape::Componentwise if modes.any_sliding(self.shape) => {
                 let f = self.affine(t, y);
