@@ -9,8 +9,8 @@ mod common;
 
 use ismh::ConstantReference;
 use ismh::{
-    AffineSystem, Controller, ControllerMode, Integrator, Run, Simulator, Sine, SineReference,
-    Square, StorageFunction, VectorSignal, Zero,
+    AffineSystem, Controller, ControllerMode, Discontinuities, Integrator, Run, Simulator, Sine,
+    SineReference, Square, StorageFunction, VectorSignal, Zero,
 };
 use ismh_controllers::backstepping::DerivativeModel;
 use ismh_controllers::{IsmhArmParams, IsmhCartPoleParams, IsmhFjrVaryingParams};
@@ -376,7 +376,18 @@ fn simulation_loop_allocates_nothing_for_the_new_plants() {
         .initial_state(arm.equilibrium(&Vector2::zeros()).0)
         .horizon(0.0, 0.05)
         .mode(mode);
+        // Brute force through the switching: nothing at all is allocated in the loop.
+        sim.options.discontinuities = Discontinuities::None;
         assert_eq!(loop_allocations(&mut sim), 0, "arm {mode:?}");
+        if mode == ControllerMode::Continuous {
+            // Filippov sliding (the default for Dopri5): the event scan's scratch is sized
+            // once per run, so a run twice as long allocates exactly as often.
+            sim.options.discontinuities = Discontinuities::Filippov;
+            sim.options.end = 1.0;
+            let short = loop_allocations(&mut sim);
+            sim.options.end = 2.0;
+            assert_eq!(loop_allocations(&mut sim), short, "arm, Filippov sliding");
+        }
 
         let vp = IsmhFjrVaryingParams::default_design();
         let mut sim = Simulator::new(
