@@ -28,8 +28,8 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use crate::regulator::{
-    design_storage, HinfWeights, IsmHinfRegulator, PreFeedbackSystem, RegulatorCertificate,
-    RegulatorDesign,
+    assemble_regulator, AssembledRegulator, HinfWeights, IsmHinfRegulator, PreFeedbackSystem,
+    RegulatorCertificate, RegulatorDesign,
 };
 
 /// The arm controller: [`IsmHinfRegulator`] on the arm with a Riccati storage.
@@ -251,21 +251,18 @@ impl<const N: usize, const S: usize> Build<()> for IsmhArmParams<N, S> {
             margin: p.margin,
             gamma: p.gamma,
         };
-        let design = design_storage(&system, &lin, &surface, &weights)?;
-        let hinf = design.controller()?;
-        let controller = IsmHinfRegulator::new(
+        let AssembledRegulator {
+            controller,
+            design,
+            certificate,
+        } = assemble_regulator(
             "ismh_arm",
             system,
-            surface.clone(),
-            SwitchingLaw::new(p.switching_gain, p.switching)?,
-            hinf,
-        );
-        let certificate = RegulatorCertificate {
-            system,
+            &lin,
             surface,
-            hinf,
-            performance: design.performance,
-        };
+            &weights,
+            SwitchingLaw::new(p.switching_gain, p.switching)?,
+        )?;
         Ok(ArmDesign {
             controller,
             design,

@@ -27,8 +27,8 @@ use nalgebra::{Matrix4, RowVector4, SVector, Vector1, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::regulator::{
-    design_storage, HinfWeights, IsmHinfRegulator, PreFeedbackSystem, RegulatorCertificate,
-    RegulatorDesign,
+    assemble_regulator, AssembledRegulator, HinfWeights, IsmHinfRegulator, PreFeedbackSystem,
+    RegulatorCertificate, RegulatorDesign,
 };
 
 /// The cart–pole regulator: [`IsmHinfRegulator`] on the split-channel cart–pole with a
@@ -246,21 +246,18 @@ impl Build<()> for IsmhCartPoleParams {
             margin: p.margin,
             gamma: p.gamma,
         };
-        let design = design_storage(&system, &lin, &surface, &weights)?;
-        let hinf = design.controller()?;
-        let controller = IsmHinfRegulator::new(
+        let AssembledRegulator {
+            controller,
+            design,
+            certificate,
+        } = assemble_regulator(
             "ismh_cart_pole",
             system,
-            surface.clone(),
-            SwitchingLaw::new(p.switching_gain, p.switching)?,
-            hinf,
-        );
-        let certificate = RegulatorCertificate {
-            system,
+            &lin,
             surface,
-            hinf,
-            performance: design.performance,
-        };
+            &weights,
+            SwitchingLaw::new(p.switching_gain, p.switching)?,
+        )?;
         Ok(CartPoleDesign {
             controller,
             design,

@@ -51,5 +51,5 @@ pub use sliding::{AntiWindup, FjrSlidingController};
 
 pub use arm::{IsmhArm, IsmhArmParams};
 pub use cart_pole::{IsmhCartPole, IsmhCartPoleParams};
-pub use regulator::{IsmHinfRegulator, PreFeedbackSystem};
+pub use regulator::{assemble_regulator, AssembledRegulator, IsmHinfRegulator, PreFeedbackSystem};
 pub use varying::{FjrVaryingController, IsmhFjrVaryingParams};

@@ -313,6 +313,50 @@ pub struct HinfWeights<const N: usize> {
     pub gamma: f64,
 }
 
+/// A regulator assembled from its weights: the H∞ design of [`design_storage`], the
+/// [`IsmHinfRegulator`] with that storage and the switching law, and the certificate of
+/// the same design (docs/method.md §2, §11, §13).
+pub struct AssembledRegulator<S, const N: usize, const M: usize, const P: usize> {
+    /// The controller.
+    pub controller: IsmHinfRegulator<f64, S, NonlinearHInf<f64, QuadraticStorage<f64, N>>, N, M>,
+    /// The H∞ design it was built from.
+    pub design: RegulatorDesign<N, M, P>,
+    /// Its certificate.
+    pub certificate: RegulatorCertificate<S, N, M>,
+}
+
+/// Designs the storage from `weights` ([`design_storage`]) and assembles the regulator
+/// `name` with it and the switching law, together with its certificate.
+///
+/// # Errors
+/// Those of [`design_storage`] and of the storage's controller.
+pub fn assemble_regulator<S, const N: usize, const M: usize, const P: usize>(
+    name: &str,
+    system: PreFeedbackSystem<f64, S, N, M>,
+    plant_linearization: &Linearization<f64, N, M, P>,
+    surface: IntegralSlidingSurface<f64, N, M>,
+    weights: &HinfWeights<N>,
+    switching: SwitchingLaw<f64, M>,
+) -> Result<AssembledRegulator<S, N, M, P>>
+where
+    S: AffineSystem<f64, N, M, P> + Copy,
+{
+    let design = design_storage(&system, plant_linearization, &surface, weights)?;
+    let hinf = design.controller()?;
+    let controller = IsmHinfRegulator::new(name, system, surface.clone(), switching, hinf);
+    let certificate = RegulatorCertificate {
+        system,
+        surface,
+        hinf,
+        performance: design.performance,
+    };
+    Ok(AssembledRegulator {
+        controller,
+        design,
+        certificate,
+    })
+}
+
 /// A regulator's H∞ design on the linearisation of its error system at e = 0.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RegulatorDesign<const N: usize, const M: usize, const P: usize> {
