@@ -29,6 +29,9 @@ const BUILT_INS: &[(PluginKind, &str)] = &[
     (PluginKind::SwitchingLaw, "saturation"),
     (PluginKind::SwitchingLaw, "tanh"),
     (PluginKind::SwitchingLaw, "paper_literal_sign_of_s"),
+    (PluginKind::SwitchingLaw, "implicit_sign"),
+    (PluginKind::SwitchingLaw, "implicit_unit_vector"),
+    (PluginKind::SwitchingLaw, "super_twisting"),
     (PluginKind::Discontinuities, "auto"),
     (PluginKind::Discontinuities, "none"),
     (PluginKind::Discontinuities, "events"),
@@ -54,6 +57,37 @@ fn every_built_in_name_is_registered() {
             );
         }
     }
+}
+
+/// Every switching law a shipped scenario file names is registered: a file's law that the
+/// registry lacks would get an "unknown plugin" message for any mistake in its table.
+#[test]
+fn every_switching_law_of_the_shipped_scenarios_is_registered() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let all = plugins();
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            continue;
+        }
+        let doc: toml::Table = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let law = doc
+            .get("controller")
+            .and_then(|c| c.get("switching"))
+            .and_then(|s| s.get("type"))
+            .and_then(|t| t.as_str());
+        if let Some(name) = law {
+            seen += 1;
+            assert!(
+                all.iter()
+                    .any(|e| e.kind == PluginKind::SwitchingLaw && e.name == name),
+                "{}: switching law `{name}` is not registered",
+                path.display()
+            );
+        }
+    }
+    assert!(seen > 5, "only {seen} scenario files name a switching law");
 }
 
 fn round_trip<T>(value: &Value) -> Value

@@ -152,3 +152,202 @@ fn super_twisting_from_a_scenario_file_with_its_condition() {
         assert!(err.contains(key), "{key}: {err}");
     }
 }
+
+/// `rate_bound = L` alone gives Levant's gains k₁ = 1.5√L, k₂ = 1.1L (docs/method.md §19)
+/// on the cart–pole and on the two-link arm; `check` holds the scenario's disturbances to
+/// L, with the L of the plant's own numbers: on the arm DB = 1/J_rotor = 20 per motor
+/// (D B⊥ = 0) and ‖ẇ_m‖∞ = 1.5 (sines of amplitude 1 at 1 and 1.5 rad/s), so L = 30.
+#[test]
+fn rate_bound_gives_levant_gains_and_check_holds_the_disturbances_to_it() {
+    let cart_pole = scenario("cart_pole_super_twisting.toml", &[]);
+    let params = ismh_suite::scenario::registry::downcast_controller::<
+        ismh_controllers::IsmhCartPoleParams,
+    >(cart_pole.controller.as_ref())
+    .unwrap();
+    let ismh::SwitchingFunction::SuperTwisting { k1, k2, rate_bound } = params.switching else {
+        panic!("{:?}", params.switching);
+    };
+    assert_eq!(rate_bound, Some(1.3));
+    assert!((k1 - 1.5 * 1.3f64.sqrt()).abs() < 1e-15 && (k2 - 1.1 * 1.3).abs() < 1e-15);
+    let report = cart_pole.check().unwrap();
+    assert!(
+        report.conditions.iter().all(|c| c.holds()),
+        "{:?}",
+        report.conditions
+    );
+
+    let arm = "arm2_setpoint_super_twisting.toml";
+    let report = scenario(arm, &[]).check().unwrap();
+    let stated = report
+        .conditions
+        .iter()
+        .find(|c| c.id == "super_twisting_rate_bound")
+        .unwrap();
+    assert!((stated.required - 30.0).abs() < 1e-9, "{stated}");
+    assert!(
+        report.conditions.iter().all(|c| c.holds()),
+        "{:?}",
+        report.conditions
+    );
+    // A bound below the disturbances' L: both conditions fail, each with its fix.
+    let low = scenario(
+        arm,
+        &[("controller.switching.rate_bound", toml::Value::Float(20.0))],
+    );
+    let report = low.check().unwrap();
+    assert!(report.conditions.iter().all(|c| !c.holds()));
+    let text: Vec<String> = report.conditions.iter().map(|c| c.to_string()).collect();
+    assert!(text[0].contains("raise k₂ above"), "{}", text[0]);
+    assert!(
+        text[1].contains("raise rate_bound to at least 30"),
+        "{}",
+        text[1]
+    );
+}
+
+/// Super-twisting on the cart–pole and the arm with Levant's gains: s stays on the surface
+/// (sup |s| after 1 s at least 10× below the sign law's at the same step) with a continuous
+/// command, the tracking the same.
+#[test]
+fn super_twisting_on_the_cart_pole_and_the_arm_holds_s_at_zero() {
+    fn short(extra: &[(&'static str, toml::Value)]) -> Vec<(&'static str, toml::Value)> {
+        let mut v = vec![("simulation.end", toml::Value::Float(3.0))];
+        v.extend_from_slice(extra);
+        v
+    }
+    let smooth = |amplitudes: &[(f64, f64)]| {
+        toml::Value::Array(
+            amplitudes
+                .iter()
+                .map(|&(a, w)| {
+                    toml::Value::Table(toml::toml! { type = "sine" amplitude = a frequency = w })
+                })
+                .collect(),
+        )
+    };
+    for (file, first_order, matched) in [
+        (
+            "cart_pole_super_twisting.toml",
+            "cart_pole_ismh.toml",
+            smooth(&[(1.0, 1.0)]),
+        ),
+        (
+            "arm2_setpoint_super_twisting.toml",
+            "arm2_setpoint.toml",
+            smooth(&[(1.0, 1.0), (1.0, 1.5)]),
+        ),
+    ] {
+        let st = scenario(file, &short(&[])).run(None).unwrap();
+        let sign = scenario(first_order, &short(&[("disturbances.matched", matched)]))
+            .run(None)
+            .unwrap();
+        assert!(st.failure.is_none() && sign.failure.is_none(), "{file}");
+        let (a, b) = (&st.metrics, &sign.metrics);
+        assert!(
+            10.0 * a.sup_abs_sliding <= b.sup_abs_sliding,
+            "{file}: sup|s| {} vs {}",
+            a.sup_abs_sliding,
+            b.sup_abs_sliding
+        );
+        let chatter = |m: &ismh::Metrics| m.command_chatter_rms_settled.unwrap();
+        assert!(
+            10.0 * chatter(a) <= chatter(b),
+            "{file}: chattering {} vs {}",
+            chatter(a),
+            chatter(b)
+        );
+        for (x, y) in a.errors.iter().zip(&b.errors) {
+            assert!(
+                (x.rms - y.rms).abs() <= 0.05 * y.rms + 1e-6,
+                "{file}: rms {} vs {}",
+                x.rms,
+                y.rms
+            );
+        }
+    }
+}
+
+/// Hostile super-twisting tables are refused with the key path and the fix.
+#[test]
+fn hostile_super_twisting_tables_are_refused_at_their_key() {
+    let file = "cart_pole_super_twisting.toml";
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let s = scenario(
+            file,
+            &[("controller.switching.rate_bound", toml::Value::Float(bad))],
+        );
+        let err = s.check().unwrap_err().to_string();
+        assert!(
+            err.contains("controller.switching.rate_bound"),
+            "{bad}: {err}"
+        );
+        assert!(err.contains("finite and > 0"), "{bad}: {err}");
+    }
+    let text = |table: &str| {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join(file);
+        let original = std::fs::read_to_string(&path).unwrap();
+        let changed = original.replace(
+            "switching = { type = \"super_twisting\", rate_bound = 1.3 }",
+            &format!("switching = {table}"),
+        );
+        assert_ne!(original, changed);
+        match ismh_suite::scenario::scenario::Scenario::parse_toml_with(&changed, &path, &[]) {
+            Ok(s) => s.check().map(drop).map_err(|e| e.to_string()),
+            Err(e) => Err(e.to_string()),
+        }
+    };
+    let none = text("{ type = \"super_twisting\" }").unwrap_err();
+    assert!(
+        none.contains("controller.switching") && none.contains("rate_bound = L"),
+        "{none}"
+    );
+    let half = text("{ type = \"super_twisting\", k1 = 2.0 }").unwrap_err();
+    assert!(half.contains("has `k1` but not `k2`"), "{half}");
+    let negative = text("{ type = \"super_twisting\", k1 = 2.0, k2 = -4.0 }").unwrap_err();
+    assert!(negative.contains("controller.switching.k2"), "{negative}");
+}
+
+/// `certify` carries the super-twisting conditions: they hold for the arm's file, and a
+/// square-wave motor disturbance is reported as outside the theory, with the fix, in the
+/// certificate's findings.
+#[test]
+fn certify_states_the_super_twisting_conditions() {
+    use ismh_suite::paper::certify::{certify, CertifyOptions};
+    let options = CertifyOptions {
+        simulate: false,
+        ..CertifyOptions::default()
+    };
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let file = dir.join("arm2_setpoint_super_twisting.toml");
+    let loaded = ismh_suite::scenario::scenario::load_all(std::slice::from_ref(&file)).unwrap();
+    let cert = certify(&loaded[0], &options).unwrap();
+    assert!(cert
+        .conditions
+        .iter()
+        .any(|c| c.id == "super_twisting_lyapunov"));
+    assert!(
+        cert.conditions.iter().all(|c| c.holds),
+        "{:?}",
+        cert.conditions
+    );
+
+    let text = std::fs::read_to_string(&file).unwrap().replacen(
+        "{ type = \"sine\", amplitude = 1.0, frequency = 1.0 },",
+        "{ type = \"square\", amplitude = 1.0, frequency = 1.0 },",
+        1,
+    );
+    let square = std::env::temp_dir().join(format!("st_square_{}.toml", std::process::id()));
+    std::fs::write(&square, text).unwrap();
+    let loaded = ismh_suite::scenario::scenario::load_all(std::slice::from_ref(&square)).unwrap();
+    std::fs::remove_file(&square).unwrap();
+    let cert = certify(&loaded[0], &options).unwrap();
+    assert!(!cert.conditions[0].holds);
+    let finding = &cert.findings[0];
+    assert!(
+        finding.starts_with("The switching law violates"),
+        "{finding}"
+    );
+    assert!(finding.contains("does not cover") && finding.contains("smooth disturbances"));
+}

@@ -17,6 +17,7 @@
 //! The parts allow set points; tracking a link trajectory would need the n-link
 //! backstepping of docs/method.md §4 (θ_d and its derivatives through M(q)⁻¹), which is not here.
 
+use ismh::sliding::super_twisting::{ism_conditions, DisturbanceRates};
 use ismh::{
     Build, Checked, Condition, Error, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage,
     Result, SwitchingFunction, SwitchingLaw, Validate,
@@ -184,7 +185,34 @@ impl<const N: usize, const S: usize> IsmhArmParams<N, S> {
                     .into(),
             required: bounds.exact,
             actual: self.switching_gain,
+            fix: None,
         }])
+    }
+}
+
+impl<const N: usize, const S: usize> IsmhArmParams<N, S> {
+    /// With the super-twisting law, its Lyapunov condition (19.3) of docs/method.md §19
+    /// at the set point; `None` for the other laws.
+    ///
+    /// # Errors
+    /// Invalid parameters, or a singular DB at the set point.
+    pub fn super_twisting_conditions(
+        &self,
+        rates: DisturbanceRates,
+    ) -> Result<Option<Vec<Condition>>> {
+        self.validate()?;
+        let arm = self.arm();
+        let (x_star, _) = arm.equilibrium(&SVector::<f64, N>::from_row_slice(&self.setpoint));
+        ism_conditions(
+            &self.switching,
+            &IntegralSlidingSurface::new(Self::surface_matrix()),
+            &arm,
+            &[x_star],
+            0.0,
+            "at the set point",
+            |_| Ok(rates.matched),
+            rates,
+        )
     }
 }
 

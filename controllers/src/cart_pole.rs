@@ -18,6 +18,7 @@
 //!   [`IsmhCartPoleParams::conditions`] at the upright and over a tilt range.
 
 use ismh::model::linearize::Linearization;
+use ismh::sliding::super_twisting::{ism_conditions, DisturbanceRates};
 use ismh::{
     Build, Checked, Condition, Error, IntegralSlidingSurface, NonlinearHInf, QuadraticStorage,
     Result, SwitchingFunction, SwitchingLaw, Validate,
@@ -195,6 +196,7 @@ impl IsmhCartPoleParams {
                 ),
                 required: at_zero,
                 actual: self.switching_gain,
+                fix: None,
             },
             Condition {
                 id: "gain_exact_tilt_range".into(),
@@ -204,8 +206,50 @@ impl IsmhCartPoleParams {
                 ),
                 required: worst,
                 actual: self.switching_gain,
+                fix: None,
             },
         ])
+    }
+}
+
+impl IsmhCartPoleParams {
+    /// With the super-twisting law, its Lyapunov condition (19.3) of docs/method.md §19
+    /// over the tilt range the first-order conditions use, with the rate of the total
+    /// matched disturbance W_ḋ + |L_m(θ)|·W_τ̇; `None` for the other laws.
+    ///
+    /// # Errors
+    /// A singular DB or channel split in the tilt range.
+    pub fn super_twisting_conditions(
+        &self,
+        rates: DisturbanceRates,
+    ) -> Result<Option<Vec<Condition>>> {
+        let system = self.system();
+        let tilts: Vec<Vector4<f64>> = (0..=200)
+            .map(|k| {
+                Vector4::new(
+                    0.0,
+                    self.gain_check_tilt * (k as f64 / 100.0 - 1.0),
+                    0.0,
+                    0.0,
+                )
+            })
+            .collect();
+        ism_conditions(
+            &self.switching,
+            &IntegralSlidingSurface::new(self.surface_matrix()),
+            &system,
+            &tilts,
+            0.0,
+            &format!("for |θ| ≤ {} rad", self.gain_check_tilt),
+            |x| {
+                rates
+                    .matched
+                    .zip(rates.unmatched)
+                    .map(|(d, tau)| system.matched_bound(x, 0.0, d, tau))
+                    .transpose()
+            },
+            rates,
+        )
     }
 }
 

@@ -38,6 +38,7 @@ pub(crate) fn ism_conditions<T: Scalar>(
         statement: format!("{sym} > W_m + ‖(DB)⁻¹DB⊥‖∞·W_u ({exact_ref})"),
         required: to_f64(bounds.exact),
         actual: to_f64(gain),
+        fix: None,
     }];
     if form == PaperForm::Ism11 {
         out.push(Condition {
@@ -45,6 +46,7 @@ pub(crate) fn ism_conditions<T: Scalar>(
             statement: format!("{sym} > W_m + (‖B⊥‖/‖B‖)·W_u (paper [11])"),
             required: to_f64(bounds.paper),
             actual: to_f64(gain),
+            fix: None,
         });
     }
     let rotor_velocity = surface[0] == T::zero()
@@ -64,6 +66,7 @@ pub(crate) fn ism_conditions<T: Scalar>(
             ),
             required: to_f64(bounds.exact + remainder * w_u),
             actual: to_f64(gain),
+            fix: None,
         });
     }
     Ok(out)

@@ -468,6 +468,7 @@ where
                     ),
                     required: bound.exact,
                     actual: gain,
+                    fix: None,
                 })
             })
             .collect()

@@ -439,6 +439,7 @@ impl IsmhFjrVaryingParams {
             statement: "Γ > W_m + ‖(DB)⁻¹DB⊥‖∞·W_u (docs/method.md §2; D B⊥ = 0 here)".into(),
             required: bounds.exact,
             actual: self.switching_gain,
+            fix: None,
         }])
     }
 }

@@ -16,12 +16,27 @@ pub struct Condition {
     pub required: f64,
     /// The parameter's value.
     pub actual: f64,
+    /// What to change when it fails, in words; `None` for a gain condition, whose fix is
+    /// to raise the gain above `required`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fix: Option<String>,
 }
 
 impl Condition {
     /// `true` when `actual > required`.
     pub fn holds(&self) -> bool {
         self.actual > self.required
+    }
+
+    /// What to change when it fails: the `fix` field's text, or "no sliding mode is
+    /// guaranteed — raise the gain above …".
+    pub fn remedy(&self) -> String {
+        self.fix.clone().unwrap_or_else(|| {
+            format!(
+                "no sliding mode is guaranteed — raise the gain above {}",
+                self.required
+            )
+        })
     }
 
     /// actual − required: positive when the condition holds.
@@ -44,13 +59,12 @@ impl fmt::Display for Condition {
         } else {
             write!(
                 f,
-                "VIOLATED: {} ({} ≤ {}, short by {:.4}); no sliding mode is guaranteed — \
-                 raise the gain above {}",
+                "VIOLATED: {} ({} ≤ {}, short by {:.4}); {}",
                 self.statement,
                 self.actual,
                 self.required,
                 -self.margin(),
-                self.required
+                self.remedy()
             )
         }
     }
@@ -120,6 +134,7 @@ mod tests {
             statement: "Γ > W_m [11]".into(),
             required: 1.0,
             actual: 0.05,
+            fix: None,
         };
         assert!(!c.holds());
         let text = c.to_string();

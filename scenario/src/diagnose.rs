@@ -329,6 +329,14 @@ pub fn find_culprit(
                 let mut c = b.clone();
                 c.remove(field);
                 if let Err(message) = check(&Value::Object(c)) {
+                    // A table whose fields depend on each other (a law given by either of
+                    // two sets of fields) fails as a whole, not for one missing field: when
+                    // its own message is another, that one says why.
+                    if let Err(own) = check(user) {
+                        if own != message && !own.contains("missing field") {
+                            return Some((String::new(), own, false));
+                        }
+                    }
                     return Some((field.clone(), message, true));
                 }
             }

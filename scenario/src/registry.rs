@@ -183,6 +183,16 @@ pub struct DisturbanceBounds {
     pub unmatched_rate: Option<f64>,
 }
 
+impl DisturbanceBounds {
+    /// The derivative bounds, as the super-twisting conditions take them.
+    pub fn rates(&self) -> ismh::sliding::super_twisting::DisturbanceRates {
+        ismh::sliding::super_twisting::DisturbanceRates {
+            matched: self.matched_rate,
+            unmatched: self.unmatched_rate,
+        }
+    }
+}
+
 /// A controller that can be named in a scenario file.
 ///
 /// Besides building and running itself, a controller plugin says what it is: the plant

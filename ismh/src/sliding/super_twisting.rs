@@ -125,9 +125,12 @@ impl<T: Scalar, const M: usize> SlidingModeLaw<T, M> for SuperTwisting<T, M> {
 }
 
 /// Levant's classical gains for a perturbation-derivative bound L > 0: k₁ = 1.5√L,
-/// k₂ = 1.1L.
-pub fn levant(bound: f64) -> (f64, f64) {
-    (1.5 * bound.sqrt(), 1.1 * bound)
+/// k₂ = 1.1L, the default design of docs/method.md §19. They converge in practice but lie
+/// just outside the quadratic Lyapunov condition (19.3) (which needs k₂ > 1.17L at
+/// k₁ = 1.5√L): [`moreno_osorio`] states that, with the k₂ it would need.
+pub fn levant<T: Scalar>(bound: T) -> (T, T) {
+    let c = |v: f64| T::from_f64(v).unwrap_or_else(T::one);
+    (c(1.5) * bound.sqrt(), c(1.1) * bound)
 }
 
 /// The k₂ that (19.3) requires at k₁ for the bound L: the quadratic Lyapunov function of
@@ -160,79 +163,168 @@ pub fn moreno_osorio(k1: f64, k2: f64, bound: f64) -> Condition {
         ),
         required: required_k2(k1, k2, bound),
         actual: k2,
+        fix: Some(format!(
+            "no quadratic Lyapunov function proves that the super-twisting loop converges — \
+             raise k₂ above {} at this k₁ (docs/method.md (19.3))",
+            required_k2(k1, k2, bound)
+        )),
     }
 }
 
+/// Bounds on the disturbances' derivatives, sup‖ẇ_m‖∞ and sup‖ẇ_u‖∞ (docs/method.md
+/// §19); `None` for a disturbance without one (a square wave or a step jumps).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DisturbanceRates {
+    /// sup‖ẇ_m‖∞, the derivative of the matched disturbance.
+    pub matched: Option<f64>,
+    /// sup‖ẇ_u‖∞, the derivative of the unmatched disturbance.
+    pub unmatched: Option<f64>,
+}
+
 /// The Lyapunov condition (19.3) for super-twisting on an integral sliding surface
-/// (docs/method.md (19.5)): L = ‖DB‖∞·W_ṁ + ‖DB⊥‖∞·W_u̇ at (x, t), from the bounds
-/// `matched_rate` = sup‖ẇ_m‖∞ and `unmatched_rate` = sup‖ẇ_u‖∞. A disturbance without a
-/// bounded derivative (`None`: a square wave jumps) is outside the theory, which the
-/// condition states (it does not hold, with a NaN requirement).
+/// (docs/method.md (19.5)), when `function` is the super-twisting law; `None` for the
+/// other laws (their conditions are those of §2).
+///
+/// On the manifold ṡ = u_st + φ with φ = DB·w_m + DB⊥·w_u, so L = ‖DB‖∞·W_ṁ +
+/// ‖DB⊥‖∞·W_u̇, taken at its worst over `states` (at time `t`; `region` says which
+/// states in words, e.g. "at e = 0"). `matched_rate(x)` is W_ṁ at x: the scenario's
+/// bound, or for a plant with a physical disturbance split by
+/// [`crate::SplitChannels`] the rate of the total matched disturbance
+/// W_ḋ + ‖L_m(x)‖∞·W_u̇. Where DB, DB⊥ or L_m vary with the state, φ̇ also holds their
+/// rates times the disturbances, which depend on the motion: L is then taken at frozen
+/// matrices, and the statement says so. A disturbance without a bounded derivative is
+/// outside the theory: the condition says so and does not hold (NaN requirement). When the
+/// file states the `rate_bound` the gains are designed for, a bound below the scenario's
+/// L is reported as a second condition that fails.
 ///
 /// # Errors
-/// [`Error::Singular`] when DB is singular at (x, t).
+/// [`Error::Singular`] when DB is singular at one of the states; an error of
+/// `matched_rate`.
 #[allow(clippy::too_many_arguments)]
-pub fn ism_condition<T, S, const N: usize, const M: usize, const P: usize>(
+pub fn ism_conditions<T, S, const N: usize, const M: usize, const P: usize>(
+    function: &crate::sliding::switching::SwitchingFunction<f64>,
     surface: &crate::sliding::surface::IntegralSlidingSurface<T, N, M>,
     system: &S,
-    x: &SVector<T, N>,
+    states: &[SVector<T, N>],
     t: T,
-    k1: f64,
-    k2: f64,
-    matched_rate: Option<f64>,
-    unmatched_rate: Option<f64>,
-) -> Result<Condition>
+    region: &str,
+    matched_rate: impl Fn(&SVector<T, N>) -> Result<Option<f64>>,
+    rates: DisturbanceRates,
+) -> Result<Option<Vec<Condition>>>
 where
     T: Scalar,
     S: crate::model::system::AffineSystem<T, N, M, P>,
 {
-    surface.db_inverse(system, x, t)?;
-    let row_sum = |m: DMatrix<f64>| {
-        m.row_iter()
-            .map(|r| r.iter().map(|v| v.abs()).sum::<f64>())
+    let crate::sliding::switching::SwitchingFunction::SuperTwisting { k1, k2, rate_bound } =
+        *function
+    else {
+        return Ok(None);
+    };
+    let row_sum = |m: &[T], rows: usize, cols: usize| {
+        (0..rows)
+            .map(|r| {
+                (0..cols)
+                    .map(|c| crate::scalar::to_f64(m[r + c * rows]).abs())
+                    .sum::<f64>()
+            })
             .fold(0.0, f64::max)
     };
-    let to_dense = |m: &[T], rows: usize, cols: usize| {
-        DMatrix::from_iterator(rows, cols, m.iter().map(|v| crate::scalar::to_f64(*v)))
-    };
-    let db = row_sum(to_dense(surface.db(system, x, t).as_slice(), M, M));
-    let dbp = row_sum(to_dense(
-        (surface.d * system.unmatched_matrix(x, t)).as_slice(),
-        M,
-        P,
-    ));
-    // The unmatched rate matters only where the unmatched channel reaches s.
-    let unmatched_part = if dbp > 0.0 {
-        unmatched_rate.map(|wu| dbp * wu)
-    } else {
-        Some(0.0)
-    };
-    let Some(bound) = matched_rate
-        .zip(unmatched_part)
-        .map(|(wm, part)| db * wm + part)
-    else {
-        return Ok(Condition {
-            id: "super_twisting_lyapunov".into(),
+    // The worst L over the states, with its parts, and whether the parts vary.
+    let mut worst: Option<(f64, f64, f64, f64)> = None;
+    let mut parts_vary = false;
+    let mut first_parts: Option<(f64, f64, Option<f64>)> = None;
+    let mut covered = true;
+    for x in states {
+        surface.db_inverse(system, x, t)?;
+        let db = row_sum(surface.db(system, x, t).as_slice(), M, M);
+        let dbp = row_sum((surface.d * system.unmatched_matrix(x, t)).as_slice(), M, P);
+        // A DB⊥ at the rounding level of DB (a surface with D B⊥ = 0 computed in floating
+        // point) is zero.
+        let dbp = if dbp <= 1e-12 * db { 0.0 } else { dbp };
+        let wm = matched_rate(x)?;
+        match first_parts {
+            None => first_parts = Some((db, dbp, wm)),
+            Some(f) => parts_vary |= f != (db, dbp, wm),
+        }
+        // The unmatched rate matters only where the unmatched channel reaches s.
+        let unmatched_part = if dbp > 0.0 {
+            rates.unmatched.map(|wu| dbp * wu)
+        } else {
+            Some(0.0)
+        };
+        let Some(bound) = wm.zip(unmatched_part).map(|(wm, part)| db * wm + part) else {
+            covered = false;
+            break;
+        };
+        if worst.is_none_or(|w| bound > w.0) {
+            worst = Some((bound, db, wm.unwrap_or(f64::NAN), dbp));
+        }
+    }
+    let id = "super_twisting_lyapunov";
+    let Some((bound, db, wm, dbp)) = worst.filter(|_| covered) else {
+        return Ok(Some(vec![Condition {
+            id: id.into(),
             statement:
                 "super-twisting needs disturbances with a bounded derivative (docs/method.md \
                  §19): a square wave or a step jumps, so no L bounds dw/dt and the theory does \
-                 not cover this scenario; use smooth disturbances (e.g. a sine of the same \
-                 amplitude)"
+                 not cover this scenario"
                     .into(),
             required: f64::NAN,
             actual: k2,
-        });
+            fix: Some(
+                "no gains are proven for it — use smooth disturbances (e.g. a sine of the \
+                 same amplitude), or a first-order switching law with Γ above their bound"
+                    .into(),
+            ),
+        }]));
     };
-    let mut c = moreno_osorio(k1, k2, bound);
-    c.statement = format!(
-        "{} — L = ‖DB‖∞·W_ṁ + ‖DB⊥‖∞·W_u̇ = {}·{} + {}·{}",
-        c.statement,
-        crate::error::readable(db),
-        crate::error::readable(matched_rate.unwrap_or(f64::NAN)),
-        crate::error::readable(dbp),
-        crate::error::readable(unmatched_rate.unwrap_or(f64::NAN))
+    let r = crate::error::readable;
+    let mut lyapunov = moreno_osorio(k1, k2, bound);
+    let holds = lyapunov.holds();
+    lyapunov.statement = format!(
+        "{} — L = ‖DB‖∞·W_ṁ + ‖DB⊥‖∞·W_u̇ = {}·{} + {}·{} {region}{}{}",
+        lyapunov.statement,
+        r(db),
+        r(wm),
+        r(dbp),
+        r(rates.unmatched.unwrap_or(0.0)),
+        if parts_vary {
+            " (its worst point; DB, DB⊥ or L_m vary with the state here, and L is taken at \
+             frozen matrices: their rates along the motion add to dφ/dt and are not bounded \
+             by this check)"
+        } else {
+            ""
+        },
+        match rate_bound {
+            Some(l) if levant(l) == (k1, k2) && !holds => format!(
+                "; the gains are Levant's k₁ = 1.5√L, k₂ = 1.1L for rate_bound = {}, which \
+                 (19.3) alone does not cover at that L (it needs k₂ > 1.17L)",
+                r(l)
+            ),
+            _ => String::new(),
+        }
     );
-    Ok(c)
+    let mut conditions = vec![lyapunov];
+    if let Some(stated) = rate_bound {
+        conditions.push(Condition {
+            id: "super_twisting_rate_bound".into(),
+            statement: format!(
+                "the file's rate_bound = {} bounds the derivative of the perturbation this \
+                 scenario's disturbances put on s (L = {} {region}, docs/method.md §19)",
+                r(stated),
+                r(bound)
+            ),
+            // rate_bound ≥ L suffices: the strict test of a condition with L less one part
+            // in 10¹², so that a bound stated exactly holds.
+            required: bound * (1.0 - 1e-12),
+            actual: stated,
+            fix: Some(format!(
+                "the gains are designed for too small an L — raise rate_bound to at least {}",
+                r(bound)
+            )),
+        });
+    }
+    Ok(Some(conditions))
 }
 
 /// The reaching-time bound (19.4) from (σ₀, z₀) = (σ(0), v(0) + w(0)):

@@ -28,8 +28,8 @@ use crate::sliding::implicit;
     tag = "type",
     rename_all = "snake_case",
     deny_unknown_fields,
-    from = "SwitchingFunctionFile<T>",
-    bound(deserialize = "T: Deserialize<'de>")
+    try_from = "SwitchingFunctionFile<T>",
+    bound(deserialize = "T: Scalar + Deserialize<'de>")
 )]
 pub enum SwitchingFunction<T> {
     /// φ(ξ) = sgn(ξ) componentwise: the corrected law of docs/method.md §2.
@@ -67,11 +67,20 @@ pub enum SwitchingFunction<T> {
     /// every channel. It has a state, so a [`SwitchingLaw`] only carries it: a
     /// controller takes its working form from [`SwitchingLaw::super_twisting`] (the
     /// switching gain Γ is not used).
+    ///
+    /// In files either the gains, `{ type = "super_twisting", k1 = 14.2, k2 = 75 }`, or
+    /// the bound L on the derivative of the perturbation seen by s that they are designed
+    /// for, `{ type = "super_twisting", rate_bound = 50 }`, which gives Levant's gains
+    /// k₁ = 1.5√L, k₂ = 1.1L ([`crate::sliding::super_twisting::levant`]); with both, the
+    /// gains are used and L is the bound `check` holds the scenario's disturbances to.
     SuperTwisting {
         /// k₁ of (19.1) (> 0).
         k1: T,
         /// k₂ of (19.1) (> 0).
         k2: T,
+        /// The bound L the gains are designed for (> 0), if the file states one.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rate_bound: Option<T>,
     },
 }
 
@@ -82,12 +91,25 @@ pub enum SwitchingFunction<T> {
 enum SwitchingFunctionFile<T> {
     Sign {},
     UnitVector {},
-    Saturation { width: T },
-    Tanh { width: T },
+    Saturation {
+        width: T,
+    },
+    Tanh {
+        width: T,
+    },
     PaperLiteralSignOfS {},
-    ImplicitSign { period: T },
-    ImplicitUnitVector { period: T },
-    SuperTwisting { k1: T, k2: T },
+    ImplicitSign {
+        period: T,
+    },
+    ImplicitUnitVector {
+        period: T,
+    },
+    // Missing Option fields deserialize as None.
+    SuperTwisting {
+        k1: Option<T>,
+        k2: Option<T>,
+        rate_bound: Option<T>,
+    },
 }
 
 impl<T: Copy> SwitchingFunction<T> {
@@ -101,9 +123,11 @@ impl<T: Copy> SwitchingFunction<T> {
     }
 }
 
-impl<T> From<SwitchingFunctionFile<T>> for SwitchingFunction<T> {
-    fn from(f: SwitchingFunctionFile<T>) -> Self {
-        match f {
+impl<T: Scalar> TryFrom<SwitchingFunctionFile<T>> for SwitchingFunction<T> {
+    type Error = String;
+
+    fn try_from(f: SwitchingFunctionFile<T>) -> core::result::Result<Self, String> {
+        Ok(match f {
             SwitchingFunctionFile::Sign {} => SwitchingFunction::Sign,
             SwitchingFunctionFile::UnitVector {} => SwitchingFunction::UnitVector,
             SwitchingFunctionFile::Saturation { width } => SwitchingFunction::Saturation { width },
@@ -115,10 +139,35 @@ impl<T> From<SwitchingFunctionFile<T>> for SwitchingFunction<T> {
             SwitchingFunctionFile::ImplicitUnitVector { period } => {
                 SwitchingFunction::ImplicitUnitVector { period }
             }
-            SwitchingFunctionFile::SuperTwisting { k1, k2 } => {
-                SwitchingFunction::SuperTwisting { k1, k2 }
-            }
-        }
+            SwitchingFunctionFile::SuperTwisting { k1, k2, rate_bound } => match (k1, k2) {
+                (Some(k1), Some(k2)) => SwitchingFunction::SuperTwisting { k1, k2, rate_bound },
+                (None, None) => {
+                    let Some(bound) = rate_bound else {
+                        return Err("super_twisting needs its gains: `rate_bound = L`, a bound \
+                                    on the derivative of the perturbation seen by s, for \
+                                    Levant's k1 = 1.5√L, k2 = 1.1L, or both `k1` and `k2` \
+                                    (docs/method.md §19)"
+                            .into());
+                    };
+                    // An invalid L gives invalid gains: the law's constructor names L.
+                    let (k1, k2) = crate::sliding::super_twisting::levant(bound);
+                    SwitchingFunction::SuperTwisting {
+                        k1,
+                        k2,
+                        rate_bound: Some(bound),
+                    }
+                }
+                (Some(_), None) | (None, Some(_)) => {
+                    return Err(format!(
+                        "super_twisting has `{}` but not `{}`: give both gains, or neither \
+                         and `rate_bound = L` for Levant's k1 = 1.5√L, k2 = 1.1L \
+                         (docs/method.md §19)",
+                        if k1.is_some() { "k1" } else { "k2" },
+                        if k1.is_some() { "k2" } else { "k1" }
+                    ))
+                }
+            },
+        })
     }
 }
 
@@ -240,7 +289,18 @@ impl<T: Scalar, const M: usize> SwitchingLaw<T, M> {
                 ),
             ));
         }
-        if let SwitchingFunction::SuperTwisting { k1, k2 } = function {
+        if let SwitchingFunction::SuperTwisting { k1, k2, rate_bound } = function {
+            if let Some(bound) = rate_bound {
+                if !(bound.is_finite() && bound > T::zero()) {
+                    return Err(Error::invalid(
+                        "switching.rate_bound",
+                        crate::scalar::to_f64(bound),
+                        "finite and > 0: a bound L on the derivative of the perturbation \
+                         seen by s (docs/method.md (19.3)); a disturbance without one is \
+                         outside the theory of super-twisting",
+                    ));
+                }
+            }
             crate::sliding::super_twisting::SuperTwisting::new(
                 SVector::<T, M>::repeat(k1),
                 SVector::<T, M>::repeat(k2),
@@ -280,7 +340,7 @@ impl<T: Scalar, const M: usize> SwitchingLaw<T, M> {
     /// form with a state that a controller integrates; `None` for the other laws.
     pub fn super_twisting(&self) -> Option<crate::sliding::super_twisting::SuperTwisting<T, M>> {
         match self.function {
-            SwitchingFunction::SuperTwisting { k1, k2 } => {
+            SwitchingFunction::SuperTwisting { k1, k2, .. } => {
                 Some(crate::sliding::super_twisting::SuperTwisting {
                     k1: SVector::repeat(k1),
                     k2: SVector::repeat(k2),

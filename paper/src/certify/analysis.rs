@@ -144,19 +144,23 @@ fn conditions_finding(conditions: &[GainCondition], bounds: DisturbanceBounds) -
         .filter(|c| !c.holds)
         .map(|c| {
             format!(
-                "`{}` needs > {} (short by {})",
+                "`{}` needs > {} (short by {}){}",
                 c.statement,
                 fmt_g(c.required),
-                fmt_g(-c.margin)
+                fmt_g(-c.margin),
+                c.fix.as_ref().map(|f| format!(": {f}")).unwrap_or_default()
             )
         })
         .collect();
     Some(format!(
-        "The switching gain {} violates {} of {} gain conditions for W_m = {}, W_u = {}: \
+        "{} {} of {} gain conditions for W_m = {}, W_u = {}: \
          {}. No sliding mode is guaranteed for this scenario's disturbances, so the H∞ \
          certificate below — a statement about the motion on the sliding manifold — does \
          not cover them.",
-        fmt_g(first.actual),
+        match &first.fix {
+            None => format!("The switching gain {} violates", fmt_g(first.actual)),
+            Some(_) => "The switching law violates".to_string(),
+        },
         violated.len(),
         conditions.len(),
         fmt_g(bounds.matched),

@@ -31,6 +31,10 @@ pub struct GainCondition {
     pub margin: f64,
     /// Whether it holds.
     pub holds: bool,
+    /// What to change when it fails, for a condition on something other than the
+    /// switching gain ([`Condition::fix`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fix: Option<String>,
 }
 
 impl From<&Condition> for GainCondition {
@@ -42,6 +46,7 @@ impl From<&Condition> for GainCondition {
             actual: c.actual,
             margin: c.margin(),
             holds: c.holds(),
+            fix: c.fix.clone(),
         }
     }
 }

@@ -76,24 +76,24 @@ macro_rules! fjr_tracking_plugin {
                     fjr_units()
                 }
                 fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
-                    match self.switching {
-                        // Super-twisting: the Lyapunov condition on (k₁, k₂) (§19).
-                        ismh::SwitchingFunction::SuperTwisting { k1, k2 } => {
-                            let surface = ismh::IntegralSlidingSurface::new(
-                                nalgebra::RowVector4::from_row_slice(&self.surface),
-                            );
-                            Ok(vec![ismh::sliding::super_twisting::ism_condition(
-                                &surface,
-                                &self.error_system(),
-                                &nalgebra::SVector::zeros(),
-                                0.0,
-                                k1,
-                                k2,
-                                bounds.matched_rate,
-                                bounds.unmatched_rate,
-                            )?])
-                        }
-                        _ => <$ty>::conditions(self, bounds.matched, bounds.unmatched),
+                    // Super-twisting: the Lyapunov condition on (k₁, k₂) (§19); DB is
+                    // constant on the FJR's error system.
+                    let surface = ismh::IntegralSlidingSurface::new(
+                        nalgebra::RowVector4::from_row_slice(&self.surface),
+                    );
+                    let rates = bounds.rates();
+                    match ismh::sliding::super_twisting::ism_conditions(
+                        &self.switching,
+                        &surface,
+                        &self.error_system(),
+                        &[nalgebra::SVector::zeros()],
+                        0.0,
+                        "at e = 0",
+                        |_| Ok(rates.matched),
+                        rates,
+                    )? {
+                        Some(conditions) => Ok(conditions),
+                        None => <$ty>::conditions(self, bounds.matched, bounds.unmatched),
                     }
                 }
                 fn simulate(

@@ -233,6 +233,21 @@ switching_entry!(
     "the paper's printed [10], -Gamma sgn(s): diverges when DB < 0 (erratum E1)",
     SwitchingFunction::<f64>::PaperLiteralSignOfS
 );
+switching_entry!(
+    "implicit_sign",
+    "the sign law discretised implicitly for a controller sampled with period T (15.4): no chattering",
+    SwitchingFunction::<f64>::ImplicitSign { period: 1e-3 }
+);
+switching_entry!(
+    "implicit_unit_vector",
+    "the unit-vector law discretised implicitly for a controller sampled with period T (15.5)",
+    SwitchingFunction::<f64>::ImplicitUnitVector { period: 1e-3 }
+);
+switching_entry!(
+    "super_twisting",
+    "second-order sliding mode u = -k1 |s|^1/2 sgn s + v, dv/dt = -k2 sgn s (19.1); rate_bound = L gives Levant's k1 = 1.5 sqrt(L), k2 = 1.1 L",
+    SwitchingFunction::<f64>::SuperTwisting { k1: 15.0, k2: 110.0, rate_bound: Some(100.0) }
+);
 
 // ---------------------------------------------------------------- discontinuities
 

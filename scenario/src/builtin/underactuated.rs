@@ -132,7 +132,10 @@ plugin! {
             units(&["m", "rad", "m/s", "rad/s"], "")
         }
         fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
-            IsmhCartPoleParams::conditions(self, bounds.matched, bounds.unmatched)
+            match self.super_twisting_conditions(bounds.rates())? {
+                Some(conditions) => Ok(conditions),
+                None => IsmhCartPoleParams::conditions(self, bounds.matched, bounds.unmatched),
+            }
         }
         fn numerics(&self) -> Result<Vec<NumericalCheck>> {
             Ok(self.design()?.design.numerics())
@@ -171,7 +174,10 @@ plugin! {
             )
         }
         fn conditions(&self, bounds: DisturbanceBounds) -> Result<Vec<Condition>> {
-            IsmhArmParams::conditions(self, bounds.matched, bounds.unmatched)
+            match self.super_twisting_conditions(bounds.rates())? {
+                Some(conditions) => Ok(conditions),
+                None => IsmhArmParams::conditions(self, bounds.matched, bounds.unmatched),
+            }
         }
         fn numerics(&self) -> Result<Vec<NumericalCheck>> {
             Ok(self.design()?.design.numerics())
