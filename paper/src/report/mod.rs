@@ -1,8 +1,9 @@
 //! `ismh reproduce`: the paper's simulation study from the embedded scenario files —
 //! Figures 3–7, the metrics of both controllers in both simulations, the Figure 7
 //! before/after split, a section that checks the paper's claims (docs/method.md §8) and
-//! shows what errata E1, E2 and E8 change, and the H∞ certificate with the L2 gains
-//! three ways ([`crate::certify`]), all from the numbers of this run.
+//! shows what errata E1, E2 and E8 change, the switching laws compared on the paper's
+//! plant ([`laws`]), and the H∞ certificate with the L2 gains three ways
+//! ([`crate::certify`]), all from the numbers of this run.
 //!
 //! # Layout
 //! The embedded scenario files ([`SCENARIOS`]) and their variants; the runs of the
@@ -20,6 +21,7 @@ use crate::certify::{certify, CertifyOptions, ScenarioCertificate};
 
 mod claims;
 mod figures;
+pub mod laws;
 mod numbers;
 mod runs;
 pub(crate) mod scenarios;
@@ -63,6 +65,7 @@ pub fn reproduce(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<PathBu
     claims::write_claims(&mut md, &study);
     sections::write_limit_effect(&mut md, &study);
     sections::write_step_study(&mut md, &study);
+    laws::write_laws(&mut md, &study);
     sections::write_ideal_sliding(&mut md, &study);
     sections::write_errata(&mut md, &study, &figures);
     sections::write_e8(&mut md, &study, &certificates);

@@ -10,6 +10,7 @@ use ismh_output::progress::run_loaded;
 use ismh_scenario::dynrun::DynRun;
 use ismh_scenario::{CliError, Result};
 
+use super::laws::{law_specs, run_key, Law, LawRuns, LAWS_FILE, LAW_STEPS};
 use super::scenarios::variant;
 use super::ReportRun;
 use crate::variant::{completed, string, table, zero_reference, HINF_NEVER};
@@ -19,6 +20,10 @@ struct RunSpec {
     key: String,
     file: &'static str,
     overrides: Vec<(&'static str, toml::Value)>,
+    /// Its own end time (s), when it has one (`--horizon` can only shorten it).
+    end: Option<f64>,
+    /// Whether the run may stop before its end (it shows where a loop diverges).
+    may_stop: bool,
 }
 
 /// The four simulations of Figures 3–6 (key prefix, embedded file).
@@ -69,12 +74,15 @@ fn limit_settings() -> [(&'static str, Vec<(&'static str, toml::Value)>); 2] {
 /// matched disturbance and with q_d = 0, H∞ term on and off (erratum E8), the four
 /// simulations with the 10 V limit enforced without and with anti-windup, and the step
 /// study (both controllers of both simulations at h = 10⁻⁴, 10⁻⁵ and 10⁻⁶ s, 3 s), and
-/// the runs of [`FILIPPOV`] with Dopri5 (rtol 10⁻⁶, atol 10⁻⁹) and Filippov sliding.
+/// the runs of [`FILIPPOV`] with Dopri5 (rtol 10⁻⁶, atol 10⁻⁹) and Filippov sliding, and
+/// the switching laws compared ([`law_specs`]).
 fn run_specs() -> Vec<RunSpec> {
     let spec = |key: String, file, overrides| RunSpec {
         key,
         file,
         overrides,
+        end: None,
+        may_stop: false,
     };
     let hinf_never = ("controller.hinf_from", Float(HINF_NEVER));
     let e8 = vec![
@@ -141,11 +149,21 @@ fn run_specs() -> Vec<RunSpec> {
             ],
         ));
     }
+    for s in law_specs() {
+        specs.push(RunSpec {
+            key: s.key,
+            file: LAWS_FILE,
+            overrides: s.law.overrides(s.step, s.period),
+            end: Some(s.end),
+            may_stop: s.may_stop,
+        });
+    }
     specs
 }
 
 /// Runs every run of [`run_specs`] (with `horizon`, when given, as the end time; at most
-/// 5 s for Figure 7, as in the paper) and writes each into `out/runs/<key>`.
+/// 5 s for Figure 7, as in the paper, and at most a run's own end) and writes each into
+/// `out/runs/<key>`.
 ///
 /// # Errors
 /// A variant that does not check, a failed run or an unwritable folder.
@@ -155,10 +173,14 @@ pub(super) fn run_all(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<V
         key,
         file,
         overrides,
+        end,
+        may_stop,
     } in run_specs()
     {
         let step_study = STEP_STUDY.iter().any(|(suffix, _)| key.ends_with(suffix));
-        let h = if step_study {
+        let h = if let Some(end) = end {
+            Some(horizon.map_or(end, |h| h.min(end)))
+        } else if step_study {
             Some(horizon.map_or(STEP_STUDY_HORIZON, |h| h.min(STEP_STUDY_HORIZON)))
         } else if key.starts_with("fig7") {
             horizon.map(|h| h.min(5.0))
@@ -169,7 +191,12 @@ pub(super) fn run_all(out: &Path, horizon: Option<f64>, quiet: bool) -> Result<V
         if !quiet {
             eprintln!("running {key} ({file})");
         }
-        let run = completed(run_loaded(&loaded, quiet)?, &loaded.path)?;
+        let run = run_loaded(&loaded, quiet)?;
+        let run = if may_stop {
+            run
+        } else {
+            completed(run, &loaded.path)?
+        };
         write_run(&out.join("runs").join(&key), &loaded, &run, false)?;
         runs.push(ReportRun { key, loaded, run });
     }
@@ -235,6 +262,10 @@ pub(super) struct Study<'a> {
     pub(super) e8_off: &'a DynRun,
     /// The runs of [`FILIPPOV`], brute force and ideal.
     pub(super) filippov: Vec<FilippovRuns<'a>>,
+    /// The switching laws compared, in the order of [`Law::ALL`].
+    pub(super) laws: Vec<LawRuns<'a>>,
+    /// The two sampled laws at 1 kHz (law, run, which may have stopped early).
+    pub(super) slow_sampling: Vec<(Law, &'a DynRun)>,
 }
 
 impl<'a> Study<'a> {
@@ -276,8 +307,22 @@ impl<'a> Study<'a> {
                 ideal: &by(&format!("{key}_filippov"))?.run,
             });
         }
+        let mut laws = Vec::new();
+        for law in Law::ALL {
+            let at = |i: usize| by(&run_key(law, LAW_STEPS[i].0)).map(|r| &r.run);
+            laws.push(LawRuns {
+                law,
+                runs: [at(0)?, at(1)?],
+            });
+        }
+        let mut slow_sampling = Vec::new();
+        for s in law_specs().into_iter().filter(|s| s.may_stop) {
+            slow_sampling.push((s.law, &by(&s.key)?.run));
+        }
         Ok(Study {
             filippov,
+            laws,
+            slow_sampling,
             sim1: pair("", "sim1")?,
             sim2: pair("", "sim2")?,
             settings: [

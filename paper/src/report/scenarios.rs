@@ -9,7 +9,7 @@ use crate::variant::in_file;
 
 /// The scenario files shipped in `scenarios/`, embedded so the binary reproduces the
 /// paper from any folder.
-pub const SCENARIOS: [(&str, &str); 9] = [
+pub const SCENARIOS: [(&str, &str); 10] = [
     (
         "paper_sim1_ismh.toml",
         include_str!("../../../scenarios/paper_sim1_ismh.toml"),
@@ -45,6 +45,10 @@ pub const SCENARIOS: [(&str, &str); 9] = [
     (
         "sim1_cao_xu_sampled_10khz.toml",
         include_str!("../../../scenarios/sim1_cao_xu_sampled_10khz.toml"),
+    ),
+    (
+        "sim1_ismh_smooth_matched.toml",
+        include_str!("../../../scenarios/sim1_ismh_smooth_matched.toml"),
     ),
 ];
 
