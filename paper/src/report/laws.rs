@@ -26,6 +26,10 @@ use crate::variant::{string, table};
 /// The embedded scenario every law is a variant of.
 pub const LAWS_FILE: &str = "sim1_ismh_smooth_matched.toml";
 
+/// The switching gain Γ of [`LAWS_FILE`] (`controller.switching_gain`), which every law
+/// but super-twisting uses.
+pub const SWITCHING_GAIN: f64 = 1.5;
+
 /// Width φ of the tanh boundary layer φ(ξ) = tanh(ξ/φ) on ξ = (DB)ᵀ s (DB = −50 on the
 /// paper's FJR): the layer's loop ṡ ≈ −(DB)²Γ/φ · s has its pole at 7.5·10⁴ rad/s, far
 /// above the closed loop and inside RK4's stability interval at h = 10⁻⁵ s
@@ -98,14 +102,18 @@ impl Law {
         }
     }
 
-    /// The law as the report's table names it.
-    pub fn label(self) -> &'static str {
+    /// The law as the report's table names it, with its parameters.
+    pub fn label(self) -> String {
+        let (k1, k2) = SUPER_TWISTING_GAINS;
+        let khz = khz(SAMPLE_PERIOD);
         match self {
-            Law::Sign => "sign, Γ = 1.5",
-            Law::Tanh => "tanh layer, Γ = 1.5, φ = 0.05",
-            Law::SuperTwisting => "super-twisting, k₁ = 14.2, k₂ = 75",
-            Law::SampledSign => "sign sampled at 10 kHz, Γ = 1.5",
-            Law::ImplicitSign => "implicit sign (15.4) at 10 kHz, Γ = 1.5",
+            Law::Sign => format!("sign, Γ = {SWITCHING_GAIN}"),
+            Law::Tanh => format!("tanh layer, Γ = {SWITCHING_GAIN}, φ = {TANH_WIDTH}"),
+            Law::SuperTwisting => format!("super-twisting, k₁ = {k1}, k₂ = {k2}"),
+            Law::SampledSign => format!("sign sampled at {khz} kHz, Γ = {SWITCHING_GAIN}"),
+            Law::ImplicitSign => {
+                format!("implicit sign (15.4) at {khz} kHz, Γ = {SWITCHING_GAIN}")
+            }
         }
     }
 
@@ -152,7 +160,7 @@ impl Law {
 /// (the file's 1 ms otherwise), named `key`, checked.
 ///
 /// # Errors
-/// A variant that does not check (e.g. a step that does not divide the output interval).
+/// A variant that does not check.
 pub fn law_scenario(
     key: &str,
     law: Law,
@@ -173,6 +181,11 @@ pub fn law_scenario(
 /// the sampled instants.
 pub fn sup_abs_s_from(run: &DynRun, from: f64) -> f64 {
     window(run, "s", from, f64::INFINITY).max_abs
+}
+
+/// A sampling period (s) as a rate in kHz, rounded to 10⁻³ kHz.
+fn khz(period: f64) -> String {
+    format!("{}", (1.0 / period).round() / 1000.0)
 }
 
 /// One law of the comparison at both steps of [`LAW_STEPS`].
@@ -301,13 +314,14 @@ pub(super) fn write_laws(md: &mut String, study: &Study<'_>) {
          square wave, which super-twisting's theory does not cover (it needs a bounded ẇ_m, \
          §19). Variants of `scenarios/{LAWS_FILE}`, {} s each; the continuous laws by RK4 at \
          h = {h1:e} and {h2:e} s, the sampled laws with the controller held over {} s \
-         (10 kHz) and RK4 at the same two steps inside a sample. The tanh layer's width φ = \
+         ({} kHz) and RK4 at the same two steps inside a sample. The tanh layer's width φ = \
          {TANH_WIDTH} acts on ξ = (DB)ᵀ s. sup abs s is read on the 1 ms output grid for \
          t ≥ {SETTLED} s; the chattering measure is the RMS of v above 100 Hz (9.5) for \
          t ≥ {SETTLED} s, TV(v)/s the total variation per second (9.3); `a / b` gives the \
-         figure at h = {h1:e} / {h2:e} s.\n",
+         figure at h = {h1:e} / {h2:e} s, the other columns are at h = {h1:e} s.\n",
         fmt4(horizon),
         SAMPLE_PERIOD,
+        khz(SAMPLE_PERIOD),
     );
     let _ = writeln!(
         md,
@@ -524,20 +538,24 @@ fn write_slow_sampling(md: &mut String, study: &Study<'_>) {
     if parts.is_empty() {
         return;
     }
+    let (fast, slow) = (khz(SAMPLE_PERIOD), khz(SLOW_SAMPLE_PERIOD));
     let (lead, verdict) = if all_fail {
         (
-            ", the paper's loop is unstable",
-            "so the sampled laws are compared at 10 kHz, the paper plant's rate",
+            ", the paper's loop is unstable".to_string(),
+            format!("so the sampled laws are compared at {fast} kHz, the paper plant's rate"),
         )
     } else {
         (
-            "",
-            "**contrary to the expectation that the paper's loop is unstable at 1 kHz**",
+            String::new(),
+            format!(
+                "**contrary to the expectation that the paper's loop is unstable at {slow} kHz**"
+            ),
         )
     };
     let _ = writeln!(
         md,
-        "Sampled at 1 kHz instead (same gains, RK4 at h = {:e} s){lead}: {}; {verdict}.\n",
+        "Sampled at {slow} kHz instead (same gains, RK4 at h = {:e} s){lead}: {}; \
+         {verdict}.\n",
         LAW_STEPS[0].1,
         parts.join("; "),
     );
@@ -559,6 +577,24 @@ mod tests {
         let mut o = Law::ImplicitSign.overrides(1e-5, SAMPLE_PERIOD);
         o.push(("simulation.mode.period", Float(2.0 * SAMPLE_PERIOD)));
         assert!(variant("bad", LAWS_FILE, &o, Some(0.1)).is_err());
+    }
+
+    #[test]
+    fn the_labels_name_the_files_gain() {
+        let (_, text) = crate::report::SCENARIOS
+            .iter()
+            .find(|(f, _)| *f == LAWS_FILE)
+            .unwrap();
+        let file: toml::Table = text.parse().unwrap();
+        assert_eq!(
+            file["controller"]["switching_gain"].as_float(),
+            Some(SWITCHING_GAIN)
+        );
+        assert_eq!(
+            file["controller"]["switching"]["type"].as_str(),
+            Some("sign")
+        );
+        assert_eq!(Law::SampledSign.label(), "sign sampled at 10 kHz, Γ = 1.5");
     }
 
     #[test]
