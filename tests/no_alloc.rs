@@ -123,6 +123,27 @@ fn implicit_switching_law_allocates_nothing() {
     assert_eq!(allocs, 0, "{allocs} allocations in {steps} steps");
 }
 
+/// The super-twisting law's state v (docs/method.md (19.5)) is integrated with the plant in
+/// the loop's own fixed-size state: no allocation per step.
+#[test]
+fn super_twisting_law_allocates_nothing() {
+    let sim = PaperSimulation::One;
+    let controller = sim.ismh().build(sim.reference()).unwrap().with_switching(
+        ismh::sliding::super_twisting::SuperTwisting::new(
+            nalgebra::Vector1::new(14.2),
+            nalgebra::Vector1::new(75.0),
+        )
+        .unwrap(),
+    );
+    let (allocs, steps) = loop_allocations(
+        controller,
+        Rk4::new(1e-5).unwrap(),
+        ControllerMode::Continuous,
+    );
+    assert!(steps > 100, "only {steps} steps");
+    assert_eq!(allocs, 0, "{allocs} allocations in {steps} steps");
+}
+
 #[test]
 fn event_driven_loop_allocates_nothing_per_step() {
     let sim = PaperSimulation::One;

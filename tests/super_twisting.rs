@@ -351,3 +351,125 @@ fn certify_states_the_super_twisting_conditions() {
     );
     assert!(finding.contains("does not cover") && finding.contains("smooth disturbances"));
 }
+
+/// ẍ = u + w(t) as ẋ1 = x2, ẋ2 = u + w_m: a double integrator with a matched disturbance.
+struct DoubleIntegrator;
+
+impl ismh::AffineSystem<f64, 2, 1, 1> for DoubleIntegrator {
+    fn drift(&self, x: &nalgebra::Vector2<f64>, _: f64) -> nalgebra::Vector2<f64> {
+        nalgebra::Vector2::new(x[1], 0.0)
+    }
+    fn input_matrix(&self, _: &nalgebra::Vector2<f64>, _: f64) -> nalgebra::Matrix2x1<f64> {
+        nalgebra::Matrix2x1::new(0.0, 1.0)
+    }
+    fn unmatched_matrix(&self, _: &nalgebra::Vector2<f64>, _: f64) -> nalgebra::Matrix2x1<f64> {
+        nalgebra::Matrix2x1::new(1.0, 0.0)
+    }
+}
+
+/// Super-twisting on a conventional surface σ = c·x1 + x2 (no integral term):
+/// u = −c·x2 + u_st makes σ̇ = u_st + w, the loop (19.1); its state v is the controller's.
+struct ConventionalSuperTwisting {
+    c: f64,
+    law: SuperTwisting<f64, 1>,
+}
+
+impl ismh::Controller<f64, 2, 1, 1> for ConventionalSuperTwisting {
+    type State = Vector1<f64>;
+    type Context = ();
+    type TimeTerms = ();
+    fn name(&self) -> &str {
+        "super_twisting_conventional"
+    }
+    fn time_terms(&self, _: f64) {}
+    fn start(
+        &self,
+        _: f64,
+        _: &nalgebra::Vector2<f64>,
+        _: &ismh::Exogenous<f64, 1, 1>,
+    ) -> ((), Vector1<f64>) {
+        ((), Vector1::zeros())
+    }
+    fn evaluate_with(
+        &self,
+        _: &(),
+        _: f64,
+        _: &(),
+        x: &nalgebra::Vector2<f64>,
+        v: &Vector1<f64>,
+        _: &ismh::Exogenous<f64, 1, 1>,
+    ) -> (ismh::ControlOutput<f64, 2, 1>, Vector1<f64>) {
+        let sigma = Vector1::new(self.c * x[0] + x[1]);
+        let u_st = self.law.output(&sigma, v);
+        let nominal = Vector1::new(-self.c * x[1]);
+        (
+            ismh::ControlOutput {
+                input: nominal + u_st,
+                nominal,
+                switching: u_st,
+                sliding: sigma,
+                error: *x,
+                reference: 0.0,
+            },
+            self.law.rate(&sigma),
+        )
+    }
+}
+
+/// On the conventional surface the super-twisting loop reaches σ = 0 within the
+/// Moreno–Osorio bound (19.4) and stays there to O(h²); on it x1 obeys ẋ1 = −c·x1, so it
+/// decays as e^{−c(t − t_r)} from the reaching time t_r, while v → −w rejects the matched
+/// disturbance with a continuous input.
+#[test]
+fn super_twisting_on_a_conventional_surface_reaches_it_within_the_bound() {
+    let (c, k1, k2, bound) = (2.0, 3.0, 4.0, 1.0);
+    // w = 0.8 sin(1.25 t): |ẇ| ≤ 1 = L.
+    let w = Sine::new(0.8, 1.25);
+    let law = SuperTwisting::new(Vector1::new(k1), Vector1::new(k2)).unwrap();
+    assert!(moreno_osorio(k1, k2, bound).holds());
+    let x0 = nalgebra::Vector2::new(1.0, 0.5);
+    let sigma0 = c * x0[0] + x0[1];
+    // z = v + w at t = 0: v(0) = 0, w(0) = 0.
+    let reach =
+        ismh::sliding::super_twisting::reaching_time_bound(k1, k2, bound, sigma0, 0.0).unwrap();
+    let step = 1e-4;
+    let run = Simulator::new(
+        DoubleIntegrator,
+        ConventionalSuperTwisting { c, law },
+        Rk4::new(step).unwrap(),
+        [w],
+        [ismh::Zero {}],
+    )
+    .initial_state(x0)
+    .horizon(0.0, reach + 4.0)
+    .output_interval(1e-3)
+    .run()
+    .unwrap();
+    assert!(run.failure.is_none());
+    let on_surface = |s: &&ismh::Sample<f64, 2, 1, 1>| s.sliding[0].abs() < 1e-6;
+    let reached = run.trajectory.iter().find(on_surface).unwrap();
+    assert!(
+        reached.t <= reach,
+        "reached at {} > bound {reach}",
+        reached.t
+    );
+    let after: Vec<_> = run.trajectory.iter().filter(|s| s.t >= reached.t).collect();
+    assert!(after.iter().all(on_surface), "left the surface");
+    // x1 on the surface: x1(t) = x1(t_r) e^{−c (t − t_r)}.
+    let last = after.last().unwrap();
+    let predicted = reached.state[0] * (-c * (last.t - reached.t)).exp();
+    assert!(
+        (last.state[0] - predicted).abs() <= 1e-5 * reached.state[0].abs().max(1e-3),
+        "x1 = {} against {predicted}",
+        last.state[0]
+    );
+    // v rejects the disturbance: u_st = −w on the surface, and it is continuous.
+    for s in after.iter().skip(100) {
+        let wt = 0.8 * (1.25 * s.t).sin();
+        assert!(
+            (s.switching[0] + wt).abs() < 1e-3,
+            "u_st {} at w {wt}",
+            s.switching[0]
+        );
+    }
+}
