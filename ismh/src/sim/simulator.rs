@@ -796,8 +796,11 @@ where
                 )
                 .map_err(|e| stopped(e, t, &y.plant))?;
             let e = closed_loop.evaluate(t, &y);
-            let now = observe(&e)?;
-            derivative = closed_loop.derivative(t, &y, &e.exo, &e.out, e.rate);
+            // Built in place and checked by reference (no checked copy passed through a
+            // `Result`); its applied input also gives the next step's first stage.
+            let now = e.observation(actuator);
+            now.check(bound, &names)?;
+            derivative = closed_loop.dynamics(t, &y, &e.exo, &now.input, e.rate);
             rec.step(&now);
             if dense {
                 rec.interpolated_outputs(integrator, &workspace, t, |tk, yk| {
@@ -1017,10 +1020,23 @@ where
         rate: C::State,
     ) -> LoopState<T, C::State, N> {
         let (u, _) = self.actuator.apply(&out.input);
+        self.dynamics(t, y, exo, &u, rate)
+    }
+
+    /// ẏ at (t, y) from the input `u` the actuator applies and the controller state's rate.
+    #[inline(always)]
+    fn dynamics(
+        &self,
+        t: T,
+        y: &LoopState<T, C::State, N>,
+        exo: &Exogenous<T, M, P>,
+        u: &SVector<T, M>,
+        rate: C::State,
+    ) -> LoopState<T, C::State, N> {
         Augmented {
             plant: self
                 .plant
-                .dynamics(&y.plant, t, &u, &exo.matched, &exo.unmatched),
+                .dynamics(&y.plant, t, u, &exo.matched, &exo.unmatched),
             controller: rate,
         }
     }
@@ -1075,8 +1091,15 @@ impl<T: Scalar, S, const N: usize, const M: usize, const P: usize> Evaluation<T,
         bound: Option<T>,
         names: &dyn Fn(usize) -> String,
     ) -> Result<Observation<T, N, M, P>> {
+        let o = self.observation(actuator);
+        o.check(bound, names).map(|()| o)
+    }
+
+    /// The observation of the loop at this evaluation, unchecked.
+    #[inline(always)]
+    fn observation(&self, actuator: &Actuator<T>) -> Observation<T, N, M, P> {
         let (input, command) = actuator.apply(&self.out.input);
-        let o = Observation {
+        Observation {
             t: self.t,
             state: self.y.plant,
             out: self.out,
@@ -1084,8 +1107,7 @@ impl<T: Scalar, S, const N: usize, const M: usize, const P: usize> Evaluation<T,
             command,
             exo: self.exo,
             equivalent: None,
-        };
-        o.check(bound, names).map(|()| o)
+        }
     }
 }
 
