@@ -1144,9 +1144,28 @@ impl<T: Scalar, const N: usize, const M: usize, const P: usize> Observation<T, N
         }
     }
 
-    /// Rejects a state outside the bound and any non-finite recorded quantity.
-    #[inline]
+    /// Rejects a state outside the bound and any non-finite recorded quantity: the test
+    /// inline (it runs at every step), the error formed out of line.
+    #[inline(always)]
     fn check(&self, bound: Option<T>, names: &dyn Fn(usize) -> String) -> Result<()> {
+        let finite = |v: &[T]| v.iter().all(|x| x.is_finite());
+        let within = bound.is_none_or(|b| !self.state.iter().any(|v| v.abs() > b));
+        if within
+            && finite(self.state.as_slice())
+            && finite(self.input.as_slice())
+            && finite(self.command.as_slice())
+            && finite(self.out.sliding.as_slice())
+            && finite(self.out.error.as_slice())
+        {
+            return Ok(());
+        }
+        self.rejection(bound, names)
+    }
+
+    /// The error of [`Observation::check`] for an observation it does not pass.
+    #[cold]
+    #[inline(never)]
+    fn rejection(&self, bound: Option<T>, names: &dyn Fn(usize) -> String) -> Result<()> {
         if let Some(b) = bound {
             if let Some((i, v)) = self.state.iter().enumerate().find(|(_, v)| v.abs() > b) {
                 return Err(Error::BoundExceeded {
