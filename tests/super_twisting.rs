@@ -473,3 +473,23 @@ fn super_twisting_on_a_conventional_surface_reaches_it_within_the_bound() {
         );
     }
 }
+
+/// An adaptive integrator with super-twisting is refused before the run: v̇ = −k₂ sgn s
+/// jumps at crossings that accumulate in finite time, where its steps would collapse.
+#[test]
+fn super_twisting_with_an_adaptive_integrator_is_refused_with_the_fix() {
+    let dopri5 = toml::Value::Table(toml::toml! { type = "dopri5" rtol = 1e-6 atol = 1e-9 });
+    let s = scenario("sim1_ismh_super_twisting.toml", &[("integrator", dopri5)]);
+    let err = s.check().unwrap_err().to_string();
+    assert!(
+        err.contains("state rate jumps") && err.contains("rk4"),
+        "{err}"
+    );
+    // The first-order law with the same integrator is accepted (Filippov sliding, §17).
+    let dopri5 = toml::Value::Table(toml::toml! { type = "dopri5" rtol = 1e-6 atol = 1e-9 });
+    assert!(
+        scenario("sim1_ismh_smooth_matched.toml", &[("integrator", dopri5)])
+            .check()
+            .is_ok()
+    );
+}

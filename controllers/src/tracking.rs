@@ -516,6 +516,10 @@ where
         self.switching.memoryless()
     }
 
+    fn state_rate_jumps(&self) -> bool {
+        self.switching.state_rate_jumps()
+    }
+
     fn switched(
         &self,
         e0: &SVector<T, N>,

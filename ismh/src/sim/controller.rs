@@ -165,6 +165,14 @@ pub trait Controller<T: Scalar, const N: usize, const M: usize, const P: usize> 
         None
     }
 
+    /// Whether the rate of the internal state jumps with the plant state, as the
+    /// super-twisting law's v̇ = −k₂ sgn s does at every crossing of s = 0 (docs/method.md
+    /// §19); the simulator then refuses an adaptive integrator, whose steps would collapse
+    /// where those crossings accumulate. `false` (the default) for a smooth state rate.
+    fn state_rate_jumps(&self) -> bool {
+        false
+    }
+
     /// Whether [`Controller::evaluate`] reads `exogenous.unmatched_rate` (ẇ_u), as an
     /// oracle option may. When `false` the simulator does not compute ẇ_u and passes
     /// zero. The default `true` is always correct; realisable controllers return `false`

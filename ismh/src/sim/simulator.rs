@@ -557,6 +557,20 @@ where
     pub fn validate(&self) -> Result<()> {
         self.options.validate()?;
         self.check_implicit_law()?;
+        if self.controller.state_rate_jumps()
+            && self.integrator.is_adaptive()
+            && matches!(self.options.mode, ControllerMode::Continuous)
+        {
+            return Err(Error::Config(format!(
+                "controller `{}` has a switching law whose state rate jumps (super-twisting: \
+                 v̇ = −k₂ sgn s at every crossing of s = 0, crossings that accumulate in \
+                 finite time where s and ṡ reach zero, docs/method.md §19), and an adaptive \
+                 integrator's steps collapse there (the Filippov solver of §17 handles the \
+                 first-order laws only): set integrator = {{ type = \"rk4\", step = … }}, \
+                 a fixed step with which sup |s| is O(h²)",
+                self.controller.name()
+            )));
+        }
         if !self.initial_state.iter().all(|v| v.is_finite()) {
             return Err(Error::Config(format!(
                 "initial state {:?} has a non-finite component",

@@ -122,6 +122,11 @@ impl<T: Scalar, const M: usize> SlidingModeLaw<T, M> for SuperTwisting<T, M> {
     fn memoryless(&self) -> Option<&SwitchingLaw<T, M>> {
         None
     }
+
+    /// v̇ = −k₂∘sgn s jumps at every crossing of s = 0.
+    fn state_rate_jumps(&self) -> bool {
+        true
+    }
 }
 
 /// Levant's classical gains for a perturbation-derivative bound L > 0: k₁ = 1.5√L,

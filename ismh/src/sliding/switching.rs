@@ -198,6 +198,12 @@ pub trait SlidingModeLaw<T: Scalar, const M: usize>:
     /// The memoryless law this is, whose discontinuity the event-driven solver handles
     /// (docs/method.md §17); `None` for a law with a state.
     fn memoryless(&self) -> Option<&SwitchingLaw<T, M>>;
+
+    /// Whether the state's rate jumps with s (super-twisting's v̇ = −k₂ sgn s); `false`
+    /// by default.
+    fn state_rate_jumps(&self) -> bool {
+        false
+    }
 }
 
 impl<T: Scalar, const M: usize> SlidingModeLaw<T, M> for SwitchingLaw<T, M> {

@@ -3,7 +3,7 @@
 //! the section itself, every verdict computed from the runs.
 //!
 //! All runs are variants of `scenarios/sim1_ismh_smooth_matched.toml` (simulation 1,
-//! gains [67], q_d = sin 3t, w_u = sin t, w_m = sin t, sign law with Γ = 1.5) that
+//! gains \[67\], q_d = sin 3t, w_u = sin t, w_m = sin t, sign law with Γ = 1.5) that
 //! replace the switching law, the controller mode and the integration step. The
 //! comparison adds ten runs of [`LAWS_HORIZON`] s at h = 10⁻⁵ and 2.5·10⁻⁶ s and two
 //! short runs at 1 kHz (about 1.5·10⁶ + 6·10⁶ RK4 steps in all, a few seconds in
