@@ -1,6 +1,7 @@
 //! The hand-written floor of the benchmarks (`benches/floor/mod.rs`) computes the same
-//! closed loop as the framework: paper simulation 1, iSMH, RK4 at h = 1e-5, over 1 s —
-//! final state, sliding variable, voltage and every figure of merit.
+//! closed loop as the framework: paper simulation 1, iSMH, RK4 at h = 1e-5, over 1.2 s
+//! (past the start of the settled window at 1 s) — final state, sliding variable, voltage
+//! and every figure of merit, the settled ones and the chattering measure included.
 //!
 //! On the framework's own time grid ([`floor::Grid::LandOnOutputs`]) the two agree to
 //! the last bit (checked here at 1e-12 relative); on the uniform grid t = i·h that the
@@ -17,7 +18,7 @@ use ismh_integrators::Rk4;
 use ismh_plants::{flexible_joint::paper_actuator, FlexibleJointRobot};
 use ismh_suite::paper::study::{paper_matched, paper_unmatched};
 
-const HORIZON: f64 = 1.0;
+const HORIZON: f64 = 1.2;
 const STEP: f64 = 1e-5;
 const OUTPUT_INTERVAL: f64 = 1e-3;
 
@@ -110,6 +111,32 @@ fn compare(run: &Run<f64, 4, 1, 1>, floor: &floor::FloorRun, tol: f64, metric_to
     let (w, w_floor) = (m.disturbance_energy, f.disturbance_energy);
     close("disturbance_energy", w, w_floor, metric_tol);
     close("l2_gain", m.l2_gain, f.l2_gain, metric_tol);
+    let settled = |what: &str, framework: Option<f64>, floor: Option<f64>| match (framework, floor)
+    {
+        (Some(a), Some(b)) => close(what, a, b, metric_tol),
+        other => panic!("{what}: a run past 1 s has the settled figure, found {other:?}"),
+    };
+    settled(
+        "peak_voltage_settled",
+        m.peak_command_settled,
+        f.peak_command_settled,
+    );
+    settled(
+        "energy_v2_settled",
+        m.command_energy_settled,
+        f.command_energy_settled,
+    );
+    close(
+        "chatter_rms",
+        m.command_chatter_rms,
+        f.command_chatter_rms,
+        metric_tol,
+    );
+    settled(
+        "chatter_rms_settled",
+        m.command_chatter_rms_settled,
+        f.command_chatter_rms_settled,
+    );
 }
 
 #[test]

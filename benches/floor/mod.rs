@@ -19,8 +19,9 @@
 //! 4 controller and 4 plant evaluations per step), the finiteness check, the trapezoid
 //! updates of every figure of merit of `ismh::MetricsAccumulator` (RMS, max, IAE, ISE of
 //! all four errors, voltage energy, peak, time over 10 V, total variation, sup and RMS of
-//! s, ∫‖z‖², ∫w_u²), and one stored sample per output interval into a pre-allocated
-//! vector. What it does *not* do is what is pure abstraction: no generic matrices (the
+//! s, ∫‖z‖², ∫w_u², the peak and energy over t ≥ 1 s, and the high-pass chattering
+//! measure (9.5) over the run and over t ≥ 1 s), and one stored sample per output
+//! interval into a pre-allocated vector. What it does *not* do is what is pure abstraction: no generic matrices (the
 //! H∞ gain, the surface's projections DA, DB and the plant are written out with their
 //! nonzero entries only), the reference jet from one `sin_cos`, no `ẇ_u` (the nominal
 //! model never reads it), a step size fixed at `h` with `t = i·h` instead of the
@@ -131,6 +132,14 @@ pub struct FloorMetrics {
     pub disturbance_energy: f64,
     /// (∫‖z‖²/∫w_u²)^½.
     pub l2_gain: f64,
+    /// sup |v| over t ≥ 1 s (`None` for a run that ends by 1 s).
+    pub peak_command_settled: Option<f64>,
+    /// ∫v² dt over t ≥ 1 s.
+    pub command_energy_settled: Option<f64>,
+    /// RMS of v above 100 Hz (docs/method.md (9.5)).
+    pub command_chatter_rms: f64,
+    /// The same over t ≥ 1 s.
+    pub command_chatter_rms_settled: Option<f64>,
 }
 
 /// A finished floor run.
@@ -285,8 +294,80 @@ struct Point {
     over: bool,
 }
 
+/// Start of the settled window, t0 + 1 s (`ismh::SETTLE_AFTER`).
+const SETTLE_FROM: f64 = 1.0;
+/// ω_c = 2π·100 Hz of the chattering measure (`ismh::CHATTER_CUTOFF_HZ`).
+const OMEGA_C: f64 = std::f64::consts::TAU * 100.0;
+
+/// The chattering measure (9.5) of one command: two first-order high-pass sections
+/// y ← a y + g Δu with a = e^{−ω_c Δt}, g = (1 − a)/(ω_c Δt), the last four step sizes'
+/// coefficients kept, and the trapezoid of the output's square.
+struct Chatter {
+    last: Option<(f64, f64)>,
+    first: f64,
+    second: f64,
+    cached: [(f64, f64, f64); 4],
+    energy: f64,
+    duration: f64,
+    settled_energy: f64,
+    settled_duration: f64,
+}
+
+impl Default for Chatter {
+    fn default() -> Self {
+        Chatter {
+            last: None,
+            first: 0.0,
+            second: 0.0,
+            cached: [(-1.0, 0.0, 0.0); 4],
+            energy: 0.0,
+            duration: 0.0,
+            settled_energy: 0.0,
+            settled_duration: 0.0,
+        }
+    }
+}
+
+impl Chatter {
+    #[inline(always)]
+    fn record(&mut self, t: f64, v: f64) {
+        let Some((t_prev, v_prev)) = self.last else {
+            self.last = Some((t, v));
+            return;
+        };
+        let dt = t - t_prev;
+        let (a, g) = if dt <= 0.0 {
+            (1.0, 1.0)
+        } else if let Some(&(_, a, g)) = self.cached.iter().find(|c| c.0 == dt) {
+            (a, g)
+        } else {
+            let x = OMEGA_C * dt;
+            let one_minus_a = -(-x).exp_m1();
+            let (a, g) = (1.0 - one_minus_a, one_minus_a / x);
+            self.cached.copy_within(..3, 1);
+            self.cached[0] = (dt, a, g);
+            (a, g)
+        };
+        let first = self.first * a + (v - v_prev) * g;
+        let second = self.second * a + (first - self.first) * g;
+        let area = (self.second * self.second + second * second) * dt * 0.5;
+        self.energy += area;
+        self.duration += dt;
+        if t_prev >= SETTLE_FROM {
+            self.settled_energy += area;
+            self.settled_duration += dt;
+        }
+        self.first = first;
+        self.second = second;
+        self.last = Some((t, v));
+    }
+}
+
 #[derive(Default)]
 struct Accumulator {
+    chatter: Chatter,
+    peak_settled: f64,
+    energy_settled: f64,
     iae: [f64; 4],
     ise: [f64; 4],
     max_abs: [f64; 4],
@@ -320,6 +401,10 @@ impl Accumulator {
         }
         self.peak = self.peak.max(v.abs());
         self.s_sup = self.s_sup.max(c.s.abs());
+        self.chatter.record(t, v);
+        if t >= SETTLE_FROM {
+            self.peak_settled = self.peak_settled.max(v.abs());
+        }
         if let Some(p) = prev {
             let dt = t - p.t;
             let half = dt * 0.5;
@@ -327,7 +412,11 @@ impl Accumulator {
                 self.iae[i] += (pe.abs() + x.abs()) * half;
                 self.ise[i] += (pe * pe + x * x) * half;
             }
-            self.energy += (p.v_sq + point.v_sq) * half;
+            let energy = (p.v_sq + point.v_sq) * half;
+            self.energy += energy;
+            if p.t >= SETTLE_FROM {
+                self.energy_settled += energy;
+            }
             self.s_sq += (p.s_sq + point.s_sq) * half;
             self.z += (p.z_sq + point.z_sq) * half;
             self.w += (p.w_sq + point.w_sq) * half;
@@ -343,7 +432,14 @@ impl Accumulator {
 
     fn finish(&self, duration: f64) -> FloorMetrics {
         let per_s = |v: f64| if duration > 0.0 { v / duration } else { 0.0 };
+        let rms = |e: f64, d: f64| if d > 0.0 { (e / d).sqrt() } else { f64::NAN };
+        let settled = |v: f64| (duration > SETTLE_FROM).then_some(v);
+        let c = &self.chatter;
         FloorMetrics {
+            peak_command_settled: settled(self.peak_settled),
+            command_energy_settled: settled(self.energy_settled),
+            command_chatter_rms: rms(c.energy, c.duration),
+            command_chatter_rms_settled: settled(rms(c.settled_energy, c.settled_duration)),
             duration,
             rms: self.ise.map(|v| per_s(v).sqrt()),
             max_abs: self.max_abs,
