@@ -202,6 +202,11 @@ impl<T: Scalar, const M: usize, Q: OdeState<T>> OdeState<T> for IsmState<T, M, Q
             self.law.component(i - M)
         }
     }
+
+    #[inline(always)]
+    fn is_finite(&self) -> bool {
+        self.integral.is_finite() && self.law.is_finite()
+    }
 }
 
 /// What a linear time-invariant error system lets the controller form once.

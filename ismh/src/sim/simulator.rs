@@ -764,7 +764,7 @@ where
         let actuator = &options.actuator;
         let bound = options.state_bound;
         let names = |i: usize| plant.state_name(i);
-        let mut closed_loop = ClosedLoop {
+        let closed_loop = ClosedLoop {
             plant,
             controller,
             context,
@@ -785,7 +785,11 @@ where
             plant: self.initial_state,
             controller: state0,
         };
-        let e = closed_loop.evaluate(t, &y);
+        let mut stages = Stages {
+            lp: &closed_loop,
+            cache: None,
+        };
+        let e = closed_loop.evaluate_cached(&mut stages.cache, t, &y);
         let first = observe(&e)?;
         rec.step(&first);
         rec.output_due(&first);
@@ -801,7 +805,7 @@ where
             integrator
                 .step_from(
                     &mut workspace,
-                    &mut closed_loop,
+                    &mut stages,
                     Some(&derivative),
                     &mut t,
                     &mut y,
@@ -809,7 +813,7 @@ where
                     stats,
                 )
                 .map_err(|e| stopped(e, t, &y.plant))?;
-            let e = closed_loop.evaluate(t, &y);
+            let e = closed_loop.evaluate_cached(&mut stages.cache, t, &y);
             // Built in place and checked by reference (no checked copy passed through a
             // `Result`); its applied input also gives the next step's first stage.
             let now = e.observation(actuator);
@@ -993,34 +997,79 @@ where
     Wm: VectorSignal<T, M>,
     Wu: VectorSignal<T, P>,
 {
-    /// The disturbances and the controller's time terms at t.
+    /// The disturbances and the controller's time terms at t, from `cache` when it holds
+    /// t, else formed into it.
+    #[inline(always)]
+    fn time_evaluation<'c>(
+        &self,
+        cache: &'c mut TimeCache<T, C::TimeTerms, M, P>,
+        t: T,
+    ) -> &'c TimeEvaluation<T, C::TimeTerms, M, P> {
+        if !matches!(cache, Some(e) if e.t == t) {
+            *cache = None;
+        }
+        cache.get_or_insert_with(|| TimeEvaluation {
+            t,
+            exo: exogenous(self.matched, self.unmatched, t, self.with_rate),
+            terms: self.controller.time_terms(t),
+        })
+    }
+
+    /// The disturbances and the controller's time terms at t, through the loop's own cache.
     #[inline(always)]
     fn at_time(&self, t: T) -> (Exogenous<T, M, P>, C::TimeTerms) {
-        match self.time_at.get() {
-            Some(e) if e.t == t => (e.exo, e.terms),
-            _ => {
-                let exo = exogenous(self.matched, self.unmatched, t, self.with_rate);
-                let terms = self.controller.time_terms(t);
-                self.time_at.set(Some(TimeEvaluation { t, exo, terms }));
-                (exo, terms)
-            }
+        let mut cache = self.time_at.take();
+        let e = self.time_evaluation(&mut cache, t);
+        let found = (e.exo, e.terms);
+        self.time_at.set(cache);
+        found
+    }
+
+    /// The controller at (t, y), with the time terms from `cache`.
+    #[inline(always)]
+    fn evaluate_cached(
+        &self,
+        cache: &mut TimeCache<T, C::TimeTerms, M, P>,
+        t: T,
+        y: &LoopState<T, C::State, N>,
+    ) -> Evaluation<T, C::State, N, M, P> {
+        let e = self.time_evaluation(cache, t);
+        let (out, rate) = self.controller.evaluate_with(
+            self.context,
+            t,
+            &e.terms,
+            &y.plant,
+            &y.controller,
+            &e.exo,
+        );
+        Evaluation {
+            t,
+            y: *y,
+            exo: e.exo,
+            out,
+            rate,
         }
     }
 
     /// The controller at (t, y).
     #[inline(always)]
     fn evaluate(&self, t: T, y: &LoopState<T, C::State, N>) -> Evaluation<T, C::State, N, M, P> {
-        let (exo, terms) = self.at_time(t);
-        let (out, rate) =
-            self.controller
-                .evaluate_with(self.context, t, &terms, &y.plant, &y.controller, &exo);
-        Evaluation {
-            t,
-            y: *y,
-            exo,
-            out,
-            rate,
-        }
+        let mut cache = self.time_at.take();
+        let e = self.evaluate_cached(&mut cache, t, y);
+        self.time_at.set(cache);
+        e
+    }
+
+    /// ẏ at (t, y), with the time terms from `cache`.
+    #[inline(always)]
+    fn rate_cached(
+        &self,
+        cache: &mut TimeCache<T, C::TimeTerms, M, P>,
+        t: T,
+        y: &LoopState<T, C::State, N>,
+    ) -> LoopState<T, C::State, N> {
+        let e = self.evaluate_cached(cache, t, y);
+        self.derivative(t, y, &e.exo, &e.out, e.rate)
     }
 
     /// ẏ from the controller's output at (t, y).
@@ -1056,8 +1105,19 @@ where
     }
 }
 
+/// The closed loop as a continuous run's integrator evaluates it: the loop with a cache of
+/// the time terms held by value, so that a stage reads them in place.
+struct Stages<'l, 'a, T, Pl, C, Wm, Wu, const N: usize, const M: usize, const P: usize>
+where
+    T: Scalar,
+    C: Controller<T, N, M, P>,
+{
+    lp: &'l ClosedLoop<'a, T, Pl, C, Wm, Wu, N, M, P>,
+    cache: TimeCache<T, C::TimeTerms, M, P>,
+}
+
 impl<T, Pl, C, Wm, Wu, const N: usize, const M: usize, const P: usize>
-    RightHandSide<T, LoopState<T, C::State, N>> for ClosedLoop<'_, T, Pl, C, Wm, Wu, N, M, P>
+    RightHandSide<T, LoopState<T, C::State, N>> for Stages<'_, '_, T, Pl, C, Wm, Wu, N, M, P>
 where
     T: Scalar,
     Pl: AffineSystem<T, N, M, P>,
@@ -1067,13 +1127,12 @@ where
 {
     #[inline(always)]
     fn eval(&mut self, t: T, y: &LoopState<T, C::State, N>) -> LoopState<T, C::State, N> {
-        let (exo, terms) = self.at_time(t);
-        let (out, rate) =
-            self.controller
-                .evaluate_with(self.context, t, &terms, &y.plant, &y.controller, &exo);
-        self.derivative(t, y, &exo, &out, rate)
+        self.lp.rate_cached(&mut self.cache, t, y)
     }
 }
+
+/// The disturbances and time terms of the last distinct time a run evaluated.
+type TimeCache<T, R, const M: usize, const P: usize> = Option<TimeEvaluation<T, R, M, P>>;
 
 /// What a continuous run evaluates once per distinct time.
 #[derive(Clone, Copy)]

@@ -52,6 +52,11 @@ impl<T: Scalar, const D: usize> OdeState<T> for SVector<T, D> {
             T::zero()
         }
     }
+
+    #[inline(always)]
+    fn is_finite(&self) -> bool {
+        self.iter().all(|v| v.is_finite())
+    }
 }
 
 /// Two states integrated as one: typically the plant state and the controller state.
@@ -90,6 +95,11 @@ impl<T: Scalar, A: OdeState<T>, B: OdeState<T>> OdeState<T> for Augmented<A, B> 
             self.controller.component(i - A::DIM)
         }
     }
+
+    #[inline(always)]
+    fn is_finite(&self) -> bool {
+        self.plant.is_finite() && self.controller.is_finite()
+    }
 }
 
 #[cfg(test)]
@@ -116,5 +126,28 @@ mod tests {
         assert!(b.is_finite());
         let z = Augmented::<Vector2<f64>, Vector1<f64>>::zero();
         assert!(!z.add_scaled(f64::NAN, &a).is_finite());
+    }
+
+    /// `is_finite` is the trait's definition, every component finite, for a non-finite
+    /// value in any one component of either part (and for the empty controller state).
+    #[test]
+    fn finiteness_is_that_of_every_component() {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for i in 0..3 {
+                let mut v = [1.0, -2.0, 3.0];
+                v[i] = bad;
+                let a = Augmented {
+                    plant: Vector2::new(v[0], v[1]),
+                    controller: Vector1::new(v[2]),
+                };
+                let by_component = (0..3).all(|k| a.component(k).is_finite());
+                assert!(!by_component && !a.is_finite(), "{bad} at {i}");
+            }
+        }
+        let empty = Augmented {
+            plant: Vector2::new(1.0, 2.0),
+            controller: nalgebra::SVector::<f64, 0>::zeros(),
+        };
+        assert!(empty.is_finite());
     }
 }
