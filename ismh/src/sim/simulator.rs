@@ -1060,18 +1060,6 @@ where
         e
     }
 
-    /// ẏ at (t, y), with the time terms from `cache`.
-    #[inline(always)]
-    fn rate_cached(
-        &self,
-        cache: &mut TimeCache<T, C::TimeTerms, M, P>,
-        t: T,
-        y: &LoopState<T, C::State, N>,
-    ) -> LoopState<T, C::State, N> {
-        let e = self.evaluate_cached(cache, t, y);
-        self.derivative(t, y, &e.exo, &e.out, e.rate)
-    }
-
     /// ẏ from the controller's output at (t, y).
     #[inline(always)]
     fn derivative(
@@ -1127,7 +1115,8 @@ where
 {
     #[inline(always)]
     fn eval(&mut self, t: T, y: &LoopState<T, C::State, N>) -> LoopState<T, C::State, N> {
-        self.lp.rate_cached(&mut self.cache, t, y)
+        let e = self.lp.evaluate_cached(&mut self.cache, t, y);
+        self.lp.derivative(t, y, &e.exo, &e.out, e.rate)
     }
 }
 
