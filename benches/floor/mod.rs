@@ -15,8 +15,9 @@
 //! and checks every recorded quantity for finiteness; that evaluation also serves the next
 //! step's first stage, and the disturbances are evaluated once per distinct stage time;
 //! every `output_interval` it stores one sample. The floor does exactly that per step: 4
-//! RK4 stages, of which the first reuses the previous step-end controller evaluation (so
-//! 4 controller and 4 plant evaluations per step), the finiteness check, the trapezoid
+//! RK4 stages, of which the first is the previous step-end evaluation, formed whole at
+//! that instant (so 4 controller and 4 plant evaluations per step, and the plant's sin q
+//! of that stage is the controller's), the finiteness check, the trapezoid
 //! updates of every figure of merit of `ismh::MetricsAccumulator` (RMS, max, IAE, ISE of
 //! all four errors, voltage energy, peak, time over 10 V, total variation, sup and RMS of
 //! s, ∫‖z‖², ∫w_u², the peak and energy over t ≥ 1 s, and the high-pass chattering
@@ -584,10 +585,13 @@ pub fn simulate_on(
     // x(t0): the surface is anchored at the initial error (s(t0) = 0).
     let x4_start = control(0.0, &y, 0.0).x[3];
     let mut acc = Accumulator::default();
-    let (mut c, v, mut w_m, mut w_u, finite) = observe(0.0, &y, x4_start);
+    let (c, v, w_m, w_u, finite) = observe(0.0, &y, x4_start);
     if !finite {
         return Err(0.0);
     }
+    // The next step's first stage, formed with the evaluation it comes from (so the
+    // plant's sin q is the controller's, as in the framework's step-end derivative).
+    let mut k1 = rhs_with(&c, &y, w_m, w_u);
     let mut prev = acc.record(None, 0.0, &c, v, w_u);
     outputs.push(sample(0.0, &y, &c, v, w_m, w_u));
     let mut next_output: u64 = 1;
@@ -619,19 +623,18 @@ pub fn simulate_on(
         steps += 1;
         let half = h * 0.5;
         let t_mid = t + half;
-        // The first stage is the step-end evaluation of the previous step.
-        let k1 = rhs_with(&c, &y, w_m, w_u);
+        // k1 is the step-end evaluation of the previous step.
         let k2 = rhs(t_mid, &axpy(&y, half, &k1), x4_start);
         let k3 = rhs(t_mid, &axpy(&y, half, &k2), x4_start);
         let k4 = rhs(t_new, &axpy(&y, h, &k3), x4_start);
         let sum = axpy(&axpy(&axpy(&k1, 2.0, &k2), 2.0, &k3), 1.0, &k4);
         y = axpy(&y, h / 6.0, &sum);
         t = t_new;
-        let (c_end, v, w_m_end, w_u_end, finite) = observe(t, &y, x4_start);
-        (c, w_m, w_u) = (c_end, w_m_end, w_u_end);
+        let (c, v, w_m, w_u, finite) = observe(t, &y, x4_start);
         if !finite {
             return Err(t);
         }
+        k1 = rhs_with(&c, &y, w_m, w_u);
         prev = acc.record(Some(&prev), t, &c, v, w_u);
         let due = (next_output as f64 * output_interval).min(horizon);
         if t >= due && outputs.len() < outputs.capacity() {
