@@ -463,9 +463,24 @@ impl Accumulator {
     }
 }
 
-/// Observes the loop at (t, y): the step-end controller evaluation of the framework.
+/// The loop at one instant, as the framework's step-end evaluation sees it.
+struct Observed {
+    c: Control,
+    /// The command v.
+    v: f64,
+    w_m: f64,
+    w_u: f64,
+    /// Whether every recorded quantity is finite.
+    finite: bool,
+    /// The right-hand side there: the next step's first stage, formed with the
+    /// evaluation it comes from (so the plant's sin q is the controller's, as in the
+    /// framework's step-end derivative).
+    k1: [f64; 5],
+}
+
+/// Observes the loop at (t, y): the step-end evaluation of the framework.
 #[inline(always)]
-fn observe(t: f64, y: &[f64; 5], x4_start: f64) -> (Control, f64, f64, f64, bool) {
+fn observe(t: f64, y: &[f64; 5], x4_start: f64) -> Observed {
     let c = control(t, y, x4_start);
     let v = c.tau * VOLTS_PER_NM;
     let (w_m, w_u) = (square(t), t.sin());
@@ -474,7 +489,15 @@ fn observe(t: f64, y: &[f64; 5], x4_start: f64) -> (Control, f64, f64, f64, bool
         && v.is_finite()
         && c.s.is_finite()
         && c.x.iter().all(|v| v.is_finite());
-    (c, v, w_m, w_u, finite)
+    let k1 = rhs_with(&c, y, w_m, w_u);
+    Observed {
+        c,
+        v,
+        w_m,
+        w_u,
+        finite,
+        k1,
+    }
 }
 
 fn sample(t: f64, y: &[f64; 5], c: &Control, v: f64, w_m: f64, w_u: f64) -> Sample {
@@ -585,13 +608,17 @@ pub fn simulate_on(
     // x(t0): the surface is anchored at the initial error (s(t0) = 0).
     let x4_start = control(0.0, &y, 0.0).x[3];
     let mut acc = Accumulator::default();
-    let (c, v, w_m, w_u, finite) = observe(0.0, &y, x4_start);
+    let Observed {
+        c,
+        v,
+        w_m,
+        w_u,
+        finite,
+        mut k1,
+    } = observe(0.0, &y, x4_start);
     if !finite {
         return Err(0.0);
     }
-    // The next step's first stage, formed with the evaluation it comes from (so the
-    // plant's sin q is the controller's, as in the framework's step-end derivative).
-    let mut k1 = rhs_with(&c, &y, w_m, w_u);
     let mut prev = acc.record(None, 0.0, &c, v, w_u);
     outputs.push(sample(0.0, &y, &c, v, w_m, w_u));
     let mut next_output: u64 = 1;
@@ -630,11 +657,18 @@ pub fn simulate_on(
         let sum = axpy(&axpy(&axpy(&k1, 2.0, &k2), 2.0, &k3), 1.0, &k4);
         y = axpy(&y, h / 6.0, &sum);
         t = t_new;
-        let (c, v, w_m, w_u, finite) = observe(t, &y, x4_start);
+        let Observed {
+            c,
+            v,
+            w_m,
+            w_u,
+            finite,
+            k1: k1_end,
+        } = observe(t, &y, x4_start);
         if !finite {
             return Err(t);
         }
-        k1 = rhs_with(&c, &y, w_m, w_u);
+        k1 = k1_end;
         prev = acc.record(Some(&prev), t, &c, v, w_u);
         let due = (next_output as f64 * output_interval).min(horizon);
         if t >= due && outputs.len() < outputs.capacity() {
