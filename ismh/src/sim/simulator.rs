@@ -1015,14 +1015,23 @@ where
         })
     }
 
+    /// `f` with the loop's own cache of the time terms, taken out of its `Cell` and put
+    /// back afterwards.
+    #[inline(always)]
+    fn with_own_cache<R>(&self, f: impl FnOnce(&mut TimeCache<T, C::TimeTerms, M, P>) -> R) -> R {
+        let mut cache = self.time_at.take();
+        let found = f(&mut cache);
+        self.time_at.set(cache);
+        found
+    }
+
     /// The disturbances and the controller's time terms at t, through the loop's own cache.
     #[inline(always)]
     fn at_time(&self, t: T) -> (Exogenous<T, M, P>, C::TimeTerms) {
-        let mut cache = self.time_at.take();
-        let e = self.time_evaluation(&mut cache, t);
-        let found = (e.exo, e.terms);
-        self.time_at.set(cache);
-        found
+        self.with_own_cache(|cache| {
+            let e = self.time_evaluation(cache, t);
+            (e.exo, e.terms)
+        })
     }
 
     /// The controller at (t, y), with the time terms from `cache`.
@@ -1054,10 +1063,7 @@ where
     /// The controller at (t, y).
     #[inline(always)]
     fn evaluate(&self, t: T, y: &LoopState<T, C::State, N>) -> Evaluation<T, C::State, N, M, P> {
-        let mut cache = self.time_at.take();
-        let e = self.evaluate_cached(&mut cache, t, y);
-        self.time_at.set(cache);
-        e
+        self.with_own_cache(|cache| self.evaluate_cached(cache, t, y))
     }
 
     /// ẏ from the controller's output at (t, y).
