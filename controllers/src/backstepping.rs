@@ -7,7 +7,7 @@
 //! system \[35\]–\[36\] under the torque \[31\] τ = k(θ − q) + k_df x4 + k_pf x3 + J θ̈_d + u.
 
 use ismh::{AffineSystem, Error, LinearSystem, Result, Scalar};
-use ismh_plants::FjrParameters;
+use ismh_plants::{FjrConstants, FjrParameters};
 use nalgebra::{SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
@@ -57,23 +57,27 @@ impl<T: Scalar> BacksteppingGains<T> {
 /// The error system \[35\]–\[36\] as an [`AffineSystem`]:
 ///
 /// ```text
-/// f = (x2, (−k_pc x1 − k_dc x2 + k x3)/m, x4, −(k_pf x3 + k_df x4)/J)
+/// f = (x2, (−k_pc x1 − k_dc x2 + k(t) x3)/m, x4, −(k_pf x3 + k_df x4)/J)
 /// B = (0, 0, 0, −1/J),   B⊥ = (0, −1/m, 0, 0)
 /// ```
 ///
-/// Linear: the backstepping cancelled the gravity term.
+/// Linear: the backstepping cancelled the gravity term. The model `C` gives m, J and the
+/// stiffness k(t): the constant-stiffness FJR ([`FjrParameters`], the default; then the
+/// system is time-invariant, [`FjrErrorSystem::linear`]) or the periodic stiffness of
+/// [`crate::varying`] ([`VaryingFjrErrorSystem`](crate::varying::VaryingFjrErrorSystem)).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FjrErrorSystem<T> {
+pub struct FjrErrorSystem<T, C = FjrParameters<T>> {
     /// The controller's model of the plant.
-    pub model: FjrParameters<T>,
+    pub model: C,
     /// The backstepping gains.
     pub gains: BacksteppingGains<T>,
 }
 
-impl<T: Scalar> FjrErrorSystem<T> {
-    /// The system matrix A of ẋ = A x + B(u + w_m) + B⊥ w_u.
-    pub fn system_matrix(&self) -> SMatrix<T, 4, 4> {
-        let FjrParameters { m, k, j, .. } = self.model;
+impl<T: Scalar, C: FjrConstants<Scalar = T>> FjrErrorSystem<T, C> {
+    /// The system matrix A(t) of ẋ = A(t) x + B(u + w_m) + B⊥ w_u.
+    pub fn system_matrix_at(&self, t: T) -> SMatrix<T, 4, 4> {
+        let FjrParameters { m, j, .. } = self.model.mean();
+        let k = self.model.stiffness(t);
         let BacksteppingGains {
             link_p,
             link_d,
@@ -100,6 +104,13 @@ impl<T: Scalar> FjrErrorSystem<T> {
             -rotor_d / j,
         )
     }
+}
+
+impl<T: Scalar> FjrErrorSystem<T> {
+    /// The system matrix A of ẋ = A x + B(u + w_m) + B⊥ w_u (constant stiffness).
+    pub fn system_matrix(&self) -> SMatrix<T, 4, 4> {
+        self.system_matrix_at(T::zero())
+    }
 
     /// The error system as stored matrices (A, B, B⊥), for evaluation in a loop.
     pub fn linear(&self) -> LinearSystem<T, 4, 1, 1> {
@@ -112,10 +123,11 @@ impl<T: Scalar> FjrErrorSystem<T> {
     }
 }
 
-impl<T: Scalar> AffineSystem<T, 4, 1, 1> for FjrErrorSystem<T> {
+impl<T: Scalar, C: FjrConstants<Scalar = T>> AffineSystem<T, 4, 1, 1> for FjrErrorSystem<T, C> {
     #[inline]
-    fn drift(&self, x: &SVector<T, 4>, _t: T) -> SVector<T, 4> {
-        let FjrParameters { m, k, j, .. } = self.model;
+    fn drift(&self, x: &SVector<T, 4>, t: T) -> SVector<T, 4> {
+        let FjrParameters { m, j, .. } = self.model.mean();
+        let k = self.model.stiffness(t);
         let g = &self.gains;
         Vector4::new(
             x[1],
@@ -127,12 +139,22 @@ impl<T: Scalar> AffineSystem<T, 4, 1, 1> for FjrErrorSystem<T> {
 
     #[inline]
     fn input_matrix(&self, _x: &SVector<T, 4>, _t: T) -> SMatrix<T, 4, 1> {
-        Vector4::new(T::zero(), T::zero(), T::zero(), -T::one() / self.model.j)
+        Vector4::new(
+            T::zero(),
+            T::zero(),
+            T::zero(),
+            -T::one() / self.model.mean().j,
+        )
     }
 
     #[inline]
     fn unmatched_matrix(&self, _x: &SVector<T, 4>, _t: T) -> SMatrix<T, 4, 1> {
-        Vector4::new(T::zero(), -T::one() / self.model.m, T::zero(), T::zero())
+        Vector4::new(
+            T::zero(),
+            -T::one() / self.model.mean().m,
+            T::zero(),
+            T::zero(),
+        )
     }
 }
 

@@ -47,71 +47,13 @@ use ismh_plants::VaryingStiffnessParameters;
 use nalgebra::{DMatrix, Matrix4, RowVector4, SMatrix, SVector, Vector4};
 use serde::{Deserialize, Serialize};
 
-use crate::backstepping::{BacksteppingGains, DerivativeModel, TrackingErrors};
+use crate::backstepping::{BacksteppingGains, DerivativeModel, FjrErrorSystem, TrackingErrors};
 use crate::sliding::{FjrBackstepping, ReferenceBackstepping};
 use crate::tracking::IsmHinfTracker;
 
-/// The error system of the module docs, with A(t).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct VaryingFjrErrorSystem<T> {
-    /// The controller's model (with k(t)).
-    pub model: VaryingStiffnessParameters<T>,
-    /// The backstepping gains (k_pc, k_dc, k_pf, k_df).
-    pub gains: BacksteppingGains<T>,
-}
-
-impl<T: Scalar> VaryingFjrErrorSystem<T> {
-    /// A(t).
-    pub fn system_matrix(&self, t: T) -> SMatrix<T, 4, 4> {
-        let VaryingStiffnessParameters { m, j, .. } = self.model;
-        let g = &self.gains;
-        let (z, one) = (T::zero(), T::one());
-        let k = self.model.stiffness(t);
-        Matrix4::new(
-            z,
-            one,
-            z,
-            z, //
-            -g.link_p / m,
-            -g.link_d / m,
-            k / m,
-            z, //
-            z,
-            z,
-            z,
-            one, //
-            z,
-            z,
-            -g.rotor_p / j,
-            -g.rotor_d / j,
-        )
-    }
-}
-
-impl<T: Scalar> AffineSystem<T, 4, 1, 1> for VaryingFjrErrorSystem<T> {
-    #[inline]
-    fn drift(&self, x: &SVector<T, 4>, t: T) -> SVector<T, 4> {
-        let VaryingStiffnessParameters { m, j, .. } = self.model;
-        let g = &self.gains;
-        let k = self.model.stiffness(t);
-        Vector4::new(
-            x[1],
-            (-g.link_p * x[0] - g.link_d * x[1] + k * x[2]) / m,
-            x[3],
-            -(g.rotor_p * x[2] + g.rotor_d * x[3]) / j,
-        )
-    }
-
-    #[inline]
-    fn input_matrix(&self, _x: &SVector<T, 4>, _t: T) -> SMatrix<T, 4, 1> {
-        Vector4::new(T::zero(), T::zero(), T::zero(), -T::one() / self.model.j)
-    }
-
-    #[inline]
-    fn unmatched_matrix(&self, _x: &SVector<T, 4>, _t: T) -> SMatrix<T, 4, 1> {
-        Vector4::new(T::zero(), -T::one() / self.model.m, T::zero(), T::zero())
-    }
-}
+/// The error system of the module docs, with A(t): the FJR error system of
+/// docs/method.md §4 on the model with k(t).
+pub type VaryingFjrErrorSystem<T> = FjrErrorSystem<T, VaryingStiffnessParameters<T>>;
 
 /// The backstepping with k(t) (module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -477,7 +419,7 @@ impl Build<()> for IsmhFjrVaryingParams {
         let a0 = {
             let mut mean = error_system;
             mean.model.stiffness_amplitude = 0.0;
-            mean.system_matrix(0.0)
+            mean.system_matrix_at(0.0)
         };
         let mut a_sin = Matrix4::zeros();
         a_sin[(1, 2)] = p.model.k * p.model.stiffness_amplitude / p.model.m;

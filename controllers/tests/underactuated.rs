@@ -270,7 +270,7 @@ fn worst_hji_eigenvalue(
             let t = period * k as f64 / 2000.0;
             let (p, pdot) = matrix(t);
             let m = quadratic_hji_matrix(
-                &d.error_system.system_matrix(t),
+                &d.error_system.system_matrix_at(t),
                 &b,
                 &d.g1,
                 &p,
